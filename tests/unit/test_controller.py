@@ -181,7 +181,7 @@ def test_flare_and_taxi_setpoints(spec: LandingSpec) -> None:
     for st, sp in flare:
         assert sp.altitude_m == pytest.approx(f.altitude_at(st.position_ned[0] - 300.0))
         assert sp.airspeed_mps == 7.0  # V_TD
-        assert sp.max_bank_rad == pytest.approx(math.radians(5.0))
+        assert sp.max_bank_rad == pytest.approx(math.radians(1.0))
         assert not sp.throttle_idle
     taxi = [o.setpoints for _, o in run if o.setpoints.phase in (P.TAXI, P.STOPPED)]
     assert taxi and all(sp.throttle_idle for sp in taxi)

@@ -39,8 +39,12 @@ from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState, GuidanceCommand
 from crosswind.guidance.wind import WindEstimate, usable
 
-DEFAULT_FLARE_BANK_RAD = math.radians(5.0)
-"""Bank limit in the flare: the paper holds the roll angle there (section 4.2)."""
+DEFAULT_FLARE_BANK_RAD = math.radians(1.0)
+"""Bank limit in the flare: the paper holds the roll angle there (section 4.2). 1 deg, not
+the 5 deg it was: the wing tips clear the runway only to ~5 deg of roll, and a 5 deg demand
+plus the slow differential-thrust roll loop's overshoot put tips down; in 2 m/s crosswind
+with W20 2 m/s turbulence (helix and L-L), 12 of 24 runs crashed at 5 deg, 9 of 48 at 1 deg
+and 17 of 48 at 2.5 deg (campaign seeds 0)."""
 
 _FOLLOWED = frozenset({
     LandingPhase.ENTRY, LandingPhase.PATTERN, LandingPhase.APPROACH,
