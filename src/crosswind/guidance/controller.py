@@ -14,9 +14,10 @@ from dataclasses import dataclass, field, replace
 
 from crosswind.guidance.feedforward import curvature_lead, feasible_course
 from crosswind.guidance.follow import VFGains, follow
-from crosswind.guidance.geometry import GuidanceError, unwrap_toward
+from crosswind.guidance.geometry import GuidanceError, HalfPlane, course_vector, unwrap_toward
 from crosswind.guidance.landing.entry import entry_legs
 from crosswind.guidance.landing.machine import (
+    EventKind,
     LandingEvent,
     LandingPhase,
     MachineInputs,
@@ -91,7 +92,10 @@ class WindFeatures:
         feasibility_buffer_mps (not in the flare). place_for_wind: circuit side from the wind
         and a final long enough to settle (landing/placement.py). predict_window: from F on,
         go around early when the forecast at G misses the window widened by predict_margin (a
-        fraction) for predict_persist_s (landing/predict.py).
+        fraction) for predict_persist_s (landing/predict.py). balk_roll_rad: balked landing,
+        go around (climbing straight ahead first) when the roll exceeds this below the flare
+        start height between G and touchdown; 0 is off. The tips clear the runway to ~5 deg,
+        and the differential-thrust roll loop needs seconds to level the wings.
     """
 
     wind_radius: bool = False
@@ -104,6 +108,7 @@ class WindFeatures:
     predict_horizon_s: float = 5.0
     predict_persist_s: float = 2.0
     predict_margin: float = 0.2
+    balk_roll_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -114,6 +119,10 @@ class WindFeatures:
         if not (math.isfinite(b) and b >= 0.0):
             raise GuidanceError(f"WindFeatures.feasibility_buffer_mps must be a finite number "
                                 f">= 0, got {b!r}")
+        r = self.balk_roll_rad
+        if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
+            raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "
+                                f"{r!r}")
 
     @property
     def predict_config(self) -> PredictConfig:
@@ -204,11 +213,25 @@ def _extended(
         return pattern
 
 
+BALK_CLIMB_OUT_M = 200.0
+"""A balked landing flies this far straight ahead along the runway heading, climbing to A's
+height, before it turns back to A: a turn near the runway would put a wing tip on it."""
+
+
 def _start_route(
-    config: ControllerConfig, aircraft: AircraftState, prefix: str
+    config: ControllerConfig, aircraft: AircraftState, prefix: str, balked: bool = False
 ) -> tuple[tuple[Leg, ...], int]:
-    start = entry_legs(config.pattern, aircraft, config.turn_radius_m, prefix=prefix,
-                       allow_direct_join=prefix == "entry")
+    climb: tuple[Leg, ...] = ()
+    if balked:
+        a, rw = config.pattern.spec.wp("A"), config.pattern.spec.runway
+        u = course_vector(rw.heading_rad)
+        p0 = (aircraft.position_ned[0], aircraft.position_ned[1], -a.altitude_m)
+        p1 = (p0[0] + BALK_CLIMB_OUT_M * u[0], p0[1] + BALK_CLIMB_OUT_M * u[1], p0[2])
+        climb = (Leg("balk climb-out", Line.through(p0, p1, a.airspeed_mps), HalfPlane(p1, u)),)
+        aircraft = replace(aircraft, position_ned=p1,
+                           velocity_ned=(u[0] * a.airspeed_mps, u[1] * a.airspeed_mps, 0.0))
+    start = climb + entry_legs(config.pattern, aircraft, config.turn_radius_m, prefix=prefix,
+                               allow_direct_join=prefix == "entry")
     return start + config.pattern.legs, len(start)
 
 
@@ -284,7 +307,21 @@ def _inputs(
         on_ground=aircraft.on_ground,
         ground_speed_mps=aircraft.ground_speed_mps,
         predicted_miss=predicted_miss,
+        balk=_balk(config, cs, aircraft),
     )
+
+
+def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState) -> str | None:
+    """Why the landing must be balked now (WindFeatures.balk_roll_rad), or None."""
+    limit = config.features.balk_roll_rad
+    if not limit or aircraft.on_ground or cs.machine.phase not in (
+            LandingPhase.SHORT_APPROACH, LandingPhase.FLARING):
+        return None
+    h = aircraft.altitude_m
+    if h > config.pattern.flare.start_altitude_m or abs(aircraft.roll_rad) <= limit:
+        return None
+    return (f"roll {math.degrees(aircraft.roll_rad):+.1f} deg beyond "
+            f"{math.degrees(limit):.1f} deg at {h:.1f} m")
 
 
 def step(
@@ -299,7 +336,8 @@ def step(
     machine, events = transition(cs.machine, _inputs(config, cs, aircraft, miss))
     cs = replace(cs, machine=machine)
     if machine.phase is LandingPhase.GO_AROUND and events:
-        route, n = _start_route(config, aircraft, "go-around")
+        balked = events[0].kind is EventKind.BALKED_LANDING
+        route, n = _start_route(config, aircraft, "go-around", balked)
         cs = replace(cs, route=route, route_start=n, leg_index=0, armed=False,
                      helix_memory=None, gate_window=None)
     elif events and events[0].phase_from is LandingPhase.GO_AROUND:

@@ -123,6 +123,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
            "window forecast: a miss must persist this long before the go-around"),
         _p("CW_PRED_MARG", f.predict_margin, 0, 2, "",
            "window forecast: a miss is beyond the window by this fraction of each limit"),
+        _p("CW_BALK_ROLL", math.degrees(f.balk_roll_rad), 0, 30, "deg", "balked landing: "
+           "below the flare height, go around straight ahead when |roll| exceeds this (0 off)"),
     ]
 
 
@@ -199,6 +201,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_horizon_s=values.get("CW_PRED_HOR", d.predict_horizon_s),
         predict_persist_s=values.get("CW_PRED_PERS", d.predict_persist_s),
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
+        balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
     )
 
 

@@ -67,6 +67,7 @@ class CampaignSpec:
     seed: int = 0
     field: bool = False
     duration_s: float | None = None
+    parameters: tuple[tuple[str, float], ...] = ()  # CW_* over the scenario's (--set)
 
     def __post_init__(self) -> None:
         if not self.modes:
@@ -95,8 +96,11 @@ class CampaignSpec:
 
     def manifest(self) -> dict[str, Any]:
         """The settings every part of a resumed campaign must share."""
-        return {"seed": self.seed, "field": self.field, "duration_s": self.duration_s,
-                "scenario": self.scenario_path.name}
+        m: dict[str, Any] = {"seed": self.seed, "field": self.field,
+                             "duration_s": self.duration_s, "scenario": self.scenario_path.name}
+        if self.parameters:  # absent when none: manifests written before --set still resume
+            m["parameters"] = dict(self.parameters)
+        return m
 
     def tasks(self) -> list[RunTask]:
         """Every run, in a fixed order (crosswind, run, mode)."""
@@ -106,7 +110,7 @@ class CampaignSpec:
             for i in range(self.runs):
                 s = run_seed(self.seed, cond, i)
                 out += [RunTask(str(self.scenario_path), m, w, i, s, self.field,
-                                self.duration_s) for m in self.modes]
+                                self.duration_s, self.parameters) for m in self.modes]
         return out
 
 
@@ -133,6 +137,7 @@ class RunTask:
     seed: int
     field: bool
     duration_s: float | None
+    parameters: tuple[tuple[str, float], ...] = ()
 
     @property
     def key(self) -> str:
@@ -185,6 +190,7 @@ def build_scenario(task: RunTask) -> tuple[Scenario, Draws]:
         initial=dataclasses.replace(s.initial, north_m=d.north_m, east_m=d.east_m,
                                     course_deg=d.course_deg),
         duration_s=duration,
+        parameters={**s.parameters, **dict(task.parameters)},
     )
     return s, d
 
@@ -205,7 +211,8 @@ def run_one(task: RunTask) -> dict[str, Any]:
         "field": task.field, "index": task.index, "seed": task.seed,
         "draws": json.loads(json.dumps(dataclasses.asdict(d))),
         "decision": decision, "window": first, "windows": len(rep["windows"]),
-        "go_arounds": rep["go_arounds"], "crashed": rep["crash_reason"] is not None,
+        "go_arounds": rep["go_arounds"], "balked": rep["balked"],
+        "crashed": rep["crash_reason"] is not None,
         "crash_reason": rep["crash_reason"], "touchdown": rep["touchdown"], "stop": rep["stop"],
         "saturated_s": rep["saturated_s"], "airborne_s": rep["airborne_s"],
         "max_bank_deg": rep["max_bank_deg"], "end_reason": rep["end_reason"],
@@ -229,7 +236,15 @@ def check_plannable(spec: CampaignSpec) -> None:
         scenario, _ = build_scenario(t)
         try:
             landing = prepare_landing(scenario)
-            make_controller(parameter_values(scenario, landing), landing)
+        except (ValueError, ScenarioError) as exc:
+            raise CampaignError(f"--modes: {t.mode!r}: cannot load the landing for "
+                                f"{condition_name(t.crosswind_mps, t.field)}: {exc}") from None
+        try:
+            values = parameter_values(scenario, landing)
+        except ScenarioError as exc:
+            raise CampaignError(f"--set: {exc}") from None
+        try:
+            make_controller(values, landing)
         except (ValueError, ScenarioError) as exc:
             raise CampaignError(f"--modes: {t.mode!r}: cannot plan at "
                                 f"{condition_name(t.crosswind_mps, t.field)}: {exc}; leave the "
@@ -389,6 +404,23 @@ def _take(it: Iterable[RunTask], n: int) -> list[RunTask]:
 
 def sort_key(rec: dict[str, Any]) -> tuple[bool, float, str, int]:
     return (bool(rec["field"]), float(rec["crosswind_mps"]), str(rec["mode"]), int(rec["index"]))
+
+
+def parse_parameters(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
+    """``--set NAME=VALUE`` options, e.g. CW_BALK_ROLL=4 (names and ranges are checked when
+    the first run builds its scenario, against the parameter table)."""
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name or not math.isfinite(value):
+            raise CampaignError(f"--set: {item!r}: must be NAME=NUMBER, e.g. CW_BALK_ROLL=4")
+        out[name] = value
+    return tuple(sorted(out.items()))
 
 
 def parse_crosswinds(text: str) -> tuple[float, ...]:

@@ -69,7 +69,9 @@ class Cell:
     runs: int
     passed: Rate
     go_around: Rate
+    balked: Rate  # went around (or handed back) between G and touchdown: CW_BALK_ROLL
     crash: Rate
+    landed: Rate  # stopped on the runway, no crash
     median_abs_lateral_m: float  # truth at the first window, runs that reached G
     median_abs_height_m: float
     median_abs_airspeed_mps: float
@@ -97,7 +99,10 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[Cell]:
             mode=mode, crosswind_mps=wind, field=field, runs=n,
             passed=Rate(sum(r["decision"] == "land" for r in rs), n),
             go_around=Rate(sum(r["go_arounds"] > 0 for r in rs), n),
+            # Records from before the balk existed have no "balked": none balked then.
+            balked=Rate(sum(r.get("balked", 0) > 0 for r in rs), n),
             crash=Rate(sum(bool(r["crashed"]) for r in rs), n),
+            landed=Rate(sum(_landed(r) for r in rs), n),
             median_abs_lateral_m=_median_abs([t["lateral_m"] for t in truth]),
             median_abs_height_m=_median_abs([t["height_m"] for t in truth]),
             median_abs_airspeed_mps=_median_abs([t["airspeed_mps"] for t in truth]),
@@ -105,6 +110,11 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[Cell]:
             median_wall_s=statistics.median(float(r["wall_s"]) for r in rs),
         ))
     return cells
+
+
+def _landed(r: dict[str, Any]) -> bool:
+    stop = r.get("stop")
+    return not r["crashed"] and bool(stop) and bool(stop["on_runway"])
 
 
 def _condition(c: Cell) -> str:
@@ -115,7 +125,8 @@ def _num(v: float, fmt: str) -> str:
     return "-" if not math.isfinite(v) else format(v, fmt)
 
 
-COLUMNS = ("crosswind m/s", "mode", "runs", "window pass", "go-around", "crash",
+COLUMNS = ("crosswind m/s", "mode", "runs", "window pass", "go-around", "balked after G",
+           "crash", "landed and stopped",
            "median abs lateral at G m", "median abs height at G m",
            "median abs airspeed at G m/s", "diff. throttle saturated")
 
@@ -126,7 +137,7 @@ def markdown_table(cells: Sequence[Cell]) -> str:
     for c in cells:
         rows.append("| " + " | ".join((
             _condition(c), c.mode, str(c.runs), c.passed.text(), c.go_around.text(),
-            c.crash.text(), _num(c.median_abs_lateral_m, ".1f"),
+            c.balked.text(), c.crash.text(), c.landed.text(), _num(c.median_abs_lateral_m, ".1f"),
             _num(c.median_abs_height_m, ".1f"), _num(c.median_abs_airspeed_mps, ".1f"),
             _num(100 * c.mean_saturated_share, ".0f") + " %",
         )) + " |")
@@ -138,12 +149,13 @@ def csv_table(cells: Sequence[Cell]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["crosswind_mps", "field", "mode", "runs",
-                *(f"{k}{s}" for k in ("pass", "go_around", "crash") for s in ("", "_lo", "_hi")),
+                *(f"{k}{s}" for k in ("pass", "go_around", "balked", "crash", "landed")
+                  for s in ("", "_lo", "_hi")),
                 "median_abs_lateral_m", "median_abs_height_m", "median_abs_airspeed_mps",
                 "mean_saturated_share", "median_wall_s"])
     for c in cells:
         rates = []
-        for r in (c.passed, c.go_around, c.crash):
+        for r in (c.passed, c.go_around, c.balked, c.crash, c.landed):
             lo, hi = r.interval
             rates += [f"{r.value:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
         w.writerow([f"{c.crosswind_mps:g}", int(c.field), c.mode, c.runs, *rates,
@@ -154,16 +166,17 @@ def csv_table(cells: Sequence[Cell]) -> str:
 
 
 def plot_rates(cells: Sequence[Cell], path: pathlib.Path) -> pathlib.Path:
-    """Pass, go-around and crash rate against crosswind, one line per mode, Wilson bars."""
+    """Pass, go-around, crash and landed rate against crosswind, one line per mode, Wilson bars."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), sharey=True)
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.6), sharey=True)
     modes = sorted({c.mode for c in cells})
     for ax, (title, attr) in zip(axes, (("window met at G", "passed"),
-                                        ("go-around", "go_around"), ("crash", "crash")),
+                                        ("go-around", "go_around"), ("crash", "crash"),
+                                        ("landed and stopped", "landed")),
                                  strict=True):
         for k, mode in enumerate(modes):
             cs = [c for c in cells if c.mode == mode]

@@ -80,6 +80,7 @@ class LandingReport:
     final_phase: str
     windows: tuple[WindowCheck, ...]
     go_arounds: int
+    balked: int  # go-arounds / hand-backs from between G and touchdown (CW_BALK_ROLL)
     touchdown: Touchdown | None
     crash_reason: str | None
     stop: StopPoint | None
@@ -89,6 +90,10 @@ class LandingReport:
     commands_sent: int
     commands_refused: int | None
     engaged_at_s: float
+
+
+_BALKABLE = frozenset({LandingPhase.SHORT_APPROACH, LandingPhase.FLARING})
+_BALK_TO = frozenset({LandingPhase.GO_AROUND, LandingPhase.HAND_BACK})
 
 
 def _pick(flight: Flight, key: str) -> FloatArray:
@@ -175,6 +180,8 @@ def build_report(flight: Flight) -> LandingReport:
         final_phase=next((ph for ph in reversed(flight.phase) if ph), ""),
         windows=tuple(windows),
         go_arounds=sum(ev.phase_to is LandingPhase.GO_AROUND for ev in flight.events),
+        balked=sum(ev.phase_from in _BALKABLE and ev.phase_to in _BALK_TO
+                   for ev in flight.events),
         touchdown=_touchdown(flight),
         crash_reason=flight.crash_reason,
         stop=_stop(flight),
@@ -213,7 +220,8 @@ def format_text(r: LandingReport) -> str:
             f"   estimate {_f(e.lateral_m):>10}{_f(e.height_m):>10}{_f(e.airspeed_mps):>14}",
             f"   truth    {_f(t.lateral_m):>10}{_f(t.height_m):>10}{_f(t.airspeed_mps):>14}",
         ]
-    lines.append(f"go-arounds: {r.go_arounds}")
+    balked = f" ({r.balked} balked after G)" if r.balked else ""
+    lines.append(f"go-arounds: {r.go_arounds}{balked}")
     td = r.touchdown
     if td is None:
         lines.append("touchdown: none")

@@ -3,6 +3,9 @@
 ENTRY -> PATTERN -> APPROACH -> (window at G) LAND_NO_RETURN -> SHORT_APPROACH -> FLARING ->
 TAXI -> STOPPED; a missed window -> GO_AROUND -> PATTERN (attempt + 1), and a missed window on
 the last allowed attempt -> HAND_BACK (ask the operator / autopilot for a safe hand-back).
+Beyond the paper (its G is a point of no return): a balked landing, wings not level near the
+runway (``balk``, off unless the controller's feature is on), goes around from SHORT_APPROACH
+or FLARING the same way, because a wing tip on the runway is worse than a second attempt.
 
 The inputs are levels, not edges (e.g. "the entry legs are done"), computed by the controller
 from its leg progression, so a transition that is not taken in one update is taken in the
@@ -46,6 +49,7 @@ class EventKind(Enum):
     WINDOW_PASSED = "window_passed"
     WINDOW_FAILED = "window_failed"
     WINDOW_PREDICTED_MISS = "window_predicted_miss"
+    BALKED_LANDING = "balked_landing"
     SHORT_APPROACH = "short_approach"
     FLARE = "flare"
     TOUCHDOWN = "touchdown"
@@ -128,6 +132,7 @@ class MachineInputs:
     (I) is crossed or the aircraft is at or below the flare height. predicted_miss: from F on,
     the window forecast at G (landing/predict.py) has missed for long enough to go around now
     (None: no forecast, or it passes; the controller leaves it None when the feature is off).
+    balk: why the landing must be balked now (e.g. "roll 6.2 deg > 4.0 deg at 1.3 m"), or None.
     """
 
     time_s: float
@@ -138,6 +143,7 @@ class MachineInputs:
     on_ground: bool = False
     ground_speed_mps: float = math.inf
     predicted_miss: WindowResult | None = None
+    balk: str | None = None
 
 
 def _to(
@@ -189,6 +195,13 @@ def transition(
         return _to(s, P.SHORT_APPROACH, EventKind.SHORT_APPROACH, "committed: short approach", t)
     if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.on_ground:
         return _to(s, P.TAXI, EventKind.TOUCHDOWN, "on the ground: idle throttle, taxi", t)
+    if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.balk is not None:
+        if s.attempt >= s.max_attempts:
+            return _to(s, P.HAND_BACK, EventKind.HAND_BACK,
+                       f"balked landing ({i.balk}) on attempt {s.attempt} of "
+                       f"{s.max_attempts}: climb straight ahead, hand back", t)
+        return _to(s, P.GO_AROUND, EventKind.BALKED_LANDING,
+                   f"balked landing ({i.balk}): climb straight ahead, go around to A", t)
     if s.phase is P.SHORT_APPROACH and i.flare_reached:
         return _to(s, P.FLARING, EventKind.FLARE, "flare height and speed reached", t)
     if s.phase is P.TAXI and i.ground_speed_mps < STOP_SPEED_MPS:

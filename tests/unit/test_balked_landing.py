@@ -1,0 +1,122 @@
+"""Balked landing (CW_BALK_ROLL, beyond the paper): wings not level near the runway between G
+and touchdown go around, climbing straight ahead before any turn."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from dataclasses import replace
+
+import pytest
+import yaml
+
+from crosswind.guidance.controller import BALK_CLIMB_OUT_M, LandingController, WindFeatures
+from crosswind.guidance.geometry import GuidanceError
+from crosswind.guidance.landing.machine import (
+    EventKind,
+    LandingPhase,
+    MachineInputs,
+    MachineState,
+    transition,
+)
+from crosswind.guidance.landing.pattern import PatternMode
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.primitives import Line
+from crosswind.guidance.state import AircraftState
+
+P = LandingPhase
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+WHY = "roll +6.0 deg beyond 4.0 deg at 1.2 m"
+
+
+@pytest.fixture(scope="module")
+def spec() -> LandingSpec:
+    return spec_from_mapping(yaml.safe_load(
+        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
+
+
+@pytest.mark.parametrize("phase", [P.SHORT_APPROACH, P.FLARING])
+def test_a_balk_between_g_and_touchdown_goes_around_with_its_reason(phase: P) -> None:
+    new, (ev,) = transition(MachineState(phase, 1, 3), MachineInputs(5.0, balk=WHY))
+    assert new.phase is P.GO_AROUND and new.attempt == 1
+    assert ev.kind is EventKind.BALKED_LANDING and ev.window is None
+    assert ev.reason == f"balked landing ({WHY}): climb straight ahead, go around to A"
+
+
+def test_a_balk_on_the_last_attempt_hands_back() -> None:
+    new, (ev,) = transition(MachineState(P.FLARING, 3, 3), MachineInputs(5.0, balk=WHY))
+    assert new.phase is P.HAND_BACK and ev.kind is EventKind.HAND_BACK
+    assert "balked landing" in ev.reason and "attempt 3 of 3" in ev.reason
+
+
+def test_touchdown_wins_over_a_balk_and_other_phases_ignore_it() -> None:
+    s, (ev,) = transition(MachineState(P.FLARING, 1, 3),
+                          MachineInputs(5.0, on_ground=True, balk=WHY))
+    assert s.phase is P.TAXI and ev.kind is EventKind.TOUCHDOWN
+    for phase in (P.PATTERN, P.TAXI, P.GO_AROUND):
+        state = MachineState(phase, 1, 3)
+        assert transition(state, MachineInputs(5.0, balk=WHY)) == (state, ())
+
+
+def _to_flare(ctrl: LandingController) -> AircraftState:
+    """Fly the reference states to the flare start (I) and return the last one."""
+    from crosswind.guidance.landing.sample import sample_pattern
+
+    st = None
+    t = 0.0
+    for q in sample_pattern(ctrl.pattern, 2.0):
+        t += 0.2
+        v = q.airspeed_mps
+        st = AircraftState(t, (q.north, q.east, -q.altitude_m),
+                           (v * math.cos(q.course_rad), v * math.sin(q.course_rad), 0.0), v,
+                           heading_rad=q.course_rad)
+        ctrl.update(st)
+        if ctrl.phase is P.FLARING:
+            return st
+    raise AssertionError("the reference flight never reached the flare")
+
+
+def _controller(spec: LandingSpec, balk_deg: float) -> LandingController:
+    return LandingController(spec, AircraftLimits(), PatternMode.LL,
+                             features=WindFeatures(balk_roll_rad=math.radians(balk_deg)))
+
+
+def test_rolled_in_the_flare_climbs_straight_ahead_to_a_height_then_turns(
+        spec: LandingSpec) -> None:
+    ctrl = _controller(spec, 4.0)
+    st = _to_flare(ctrl)
+    level = ctrl.update(replace(st, time_s=st.time_s + 0.05, roll_rad=math.radians(3.9)))
+    assert ctrl.phase is P.FLARING and not level.events  # within the limit: keep landing
+    out = ctrl.update(replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(-4.5)))
+    assert ctrl.phase is P.GO_AROUND
+    (ev,) = out.events
+    assert ev.kind is EventKind.BALKED_LANDING and "roll -4.5 deg beyond 4.0 deg" in ev.reason
+    cs = ctrl.state
+    assert cs is not None
+    climb = cs.route[0]
+    a = spec.wp("A")
+    assert climb.name == "balk climb-out" and isinstance(climb.primitive, Line)
+    assert climb.exit_plane is not None
+    # Along the runway heading (north), at A's height and speed, BALK_CLIMB_OUT_M long.
+    assert climb.primitive.direction == pytest.approx((1.0, 0.0, 0.0))
+    assert climb.primitive.origin[2] == pytest.approx(-a.altitude_m)
+    assert climb.exit_plane.point[0] - st.position_ned[0] == pytest.approx(BALK_CLIMB_OUT_M)
+    sp = out.setpoints
+    assert sp.altitude_m == pytest.approx(a.altitude_m) and sp.airspeed_mps == a.airspeed_mps
+    assert abs(sp.course_rad) < math.radians(2.0)  # no turn yet: straight ahead
+    # The turn back to A starts only after the climb-out.
+    assert cs.route[1].name.startswith("go-around")
+
+
+def test_off_by_default_never_balks(spec: LandingSpec) -> None:
+    ctrl = _controller(spec, 0.0)
+    st = _to_flare(ctrl)
+    ctrl.update(replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(20.0)))
+    assert ctrl.phase is P.FLARING
+    assert WindFeatures().balk_roll_rad == 0.0
+
+
+@pytest.mark.parametrize("bad", [-1.0, math.nan, math.radians(45.0)])
+def test_a_bad_limit_is_refused_with_its_name(bad: float) -> None:
+    with pytest.raises(GuidanceError, match="balk_roll_rad"):
+        WindFeatures(balk_roll_rad=bad)
