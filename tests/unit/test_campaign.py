@@ -19,6 +19,7 @@ from crosswind.sim.campaign import (
     RunTask,
     build_scenario,
     parse_crosswinds,
+    parse_parameters,
     read_results,
     run_campaign,
     run_seed,
@@ -275,3 +276,33 @@ def test_a_mode_without_a_pattern_at_the_field_site_is_refused_before_flying(
     with pytest.raises(CampaignError, match=r"--modes: 'll': cannot plan at field-x5\.5"):
         run_campaign(spec, tmp_path / "f", quiet=True)
     assert not (tmp_path / "f" / "results.jsonl").exists()
+
+
+def test_set_parameters_reach_every_run_and_the_manifest(tmp_path: pathlib.Path) -> None:
+    params = parse_parameters(["CW_BALK_ROLL=4", "CW_FF_ENABLE = 1"])
+    assert params == (("CW_BALK_ROLL", 4.0), ("CW_FF_ENABLE", 1.0))
+    spec = CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1, duration_s=SHORT_S,
+                        parameters=params)
+    (task,) = spec.tasks()
+    scenario, _ = build_scenario(task)
+    assert scenario.parameters["CW_BALK_ROLL"] == 4.0 and scenario.parameters["CW_FF_ENABLE"] == 1
+    assert spec.manifest()["parameters"] == {"CW_BALK_ROLL": 4.0, "CW_FF_ENABLE": 1.0}
+    # Without --set the manifest is what it was, so older campaigns still resume.
+    assert "parameters" not in CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1
+                                            ).manifest()
+
+
+@pytest.mark.parametrize("item", ["CW_BALK_ROLL", "=4", "CW_BALK_ROLL=four", "X=nan"])
+def test_a_malformed_set_names_the_option_and_the_item(item: str) -> None:
+    with pytest.raises(CampaignError, match=r"--set: .*must be NAME=NUMBER"):
+        parse_parameters([item])
+
+
+def test_an_unknown_or_out_of_range_set_is_refused_before_flying(tmp_path: pathlib.Path) -> None:
+    for item, message in (("CW_NOPE=1", "parameters.CW_NOPE: 1.0: unknown parameter"),
+                          ("CW_BALK_ROLL=90", r"parameters.CW_BALK_ROLL: 90.0: must be within")):
+        spec = CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1,
+                            parameters=parse_parameters([item]))
+        with pytest.raises(CampaignError, match=r"--set: .*" + message):
+            run_campaign(spec, tmp_path / "s", quiet=True)
+        assert not (tmp_path / "s" / "results.jsonl").exists()

@@ -39,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="simulated seconds per run (210; the field scenario's 400 with "
                              "--field)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a CW_* parameter for every run, e.g. --set CW_BALK_ROLL=4 "
+                             "(repeatable; recorded in the campaign's settings)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--doc", metavar="MD", default=None,
                         help="also (re)write this campaign's section of a markdown file "
@@ -51,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
         CampaignError,
         CampaignSpec,
         parse_crosswinds,
+        parse_parameters,
         run_campaign,
     )
     from crosswind.sim.campaign_summary import markdown_table, summarise, write_summary
@@ -64,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         spec = CampaignSpec(
             modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()),
             crosswinds_mps=winds, runs=args.runs, seed=args.seed, field=args.field,
-            duration_s=args.duration)
+            duration_s=args.duration, parameters=parse_parameters(args.set))
         records = run_campaign(spec, args.out, workers=args.workers, resume=args.resume,
                                quiet=args.quiet)
     except (CampaignError, ScenarioError) as exc:
@@ -91,6 +95,7 @@ def _command(args: argparse.Namespace, spec: CampaignSpec) -> str:
     parts += [f"--crosswind {winds}"] if winds else []
     parts += ["--field"] if spec.field else []
     parts += [f"--duration {spec.duration_s:g}"] if spec.duration_s is not None else []
+    parts += [f"--set {k}={v:g}" for k, v in spec.parameters]
     parts += [f"--seed {spec.seed}", f"--workers {args.workers}", f"--out {args.out}",
               f"--doc {args.doc}"]
     return " ".join(parts)
