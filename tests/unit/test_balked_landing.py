@@ -120,3 +120,27 @@ def test_off_by_default_never_balks(spec: LandingSpec) -> None:
 def test_a_bad_limit_is_refused_with_its_name(bad: float) -> None:
     with pytest.raises(GuidanceError, match="balk_roll_rad"):
         WindFeatures(balk_roll_rad=bad)
+
+
+def test_closed_loop_a_gust_rolled_flare_goes_around_instead_of_striking_a_tip() -> None:
+    """Campaign run x4/helix/0 (4 m/s crosswind, W20 4 m/s): the paper's guidance lands with
+    the wings rolled past the tip clearance; with CW_BALK_ROLL 4 deg the same draws climb away
+    straight ahead and nothing touches the runway."""
+    from crosswind.sim.campaign import CampaignSpec, build_scenario
+    from crosswind.sim.report import build_report
+    from crosswind.sim.runner import run_scenario
+
+    (task,) = CampaignSpec(modes=("helix",), crosswinds_mps=(4.0,), runs=1,
+                           duration_s=200.0).tasks()
+    before, _ = build_scenario(task)
+    flown = run_scenario(before)
+    assert flown.crash_reason is not None and "wing-tip strike" in flown.crash_reason
+    after = replace(before, parameters={**before.parameters, "CW_BALK_ROLL": 4.0})
+    balked = run_scenario(after)
+    rep = build_report(balked)
+    assert balked.crash_reason is None
+    assert rep.windows and rep.windows[0].passed  # the window at G was met: same approach
+    assert rep.balked == 1 and rep.touchdown is None
+    (ev,) = [e for e in balked.events if e.kind is EventKind.BALKED_LANDING]
+    after_balk = balked.series["t"] > ev.time_s + 20.0
+    assert balked.series["truth_h"][after_balk].min() > 10.0  # climbed away, stayed up
