@@ -1,0 +1,52 @@
+"""Issue #7 over MAVLink: the demo scenario with the helpful wind-aware features on
+(config/scenarios/demo_ll_3ms_features.yaml: curvature feed-forward, circuit placement,
+bearing feasibility, balked landing) flown by the daemon against the plant processes meets the
+window at G closer to the centre line than the paper's guidance does on the same scenario."""
+
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+from crosswind.sim.demo import DemoResult, run_demo
+from crosswind.sim.report import LandingReport, build_report
+from crosswind.sim.runner import run_scenario
+from crosswind.sim.scenario import load_scenario
+
+pytestmark = pytest.mark.integration
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "config" / "scenarios"
+# In process the paper's guidance meets G at -4.4 m (estimate) / -7.3 m (truth) on this seed and
+# the features at -1.0 / -4.1 m; test_demo.py shows the two transports agree within 2 m.
+IMPROVEMENT_M = 2.0
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory: pytest.TempPathFactory) -> tuple[LandingReport, LandingReport]:
+    features = load_scenario(SCENARIOS / "demo_ll_3ms_features.yaml")
+    demo: DemoResult = run_demo(features, speedup=10.0, out_dir=tmp_path_factory.mktemp("f"))
+    assert len(demo.flight) > 0, "the daemon never engaged"
+    paper = run_scenario(load_scenario(SCENARIOS / "demo_ll_3ms.yaml"),
+                         guided_at_s=demo.guided_at_s or 0.0,
+                         engage_at_s=demo.flight.engaged_at_s)
+    return build_report(demo.flight), build_report(paper)
+
+
+def test_features_over_mavlink_meet_g_nearer_the_centre_line(
+        flown: tuple[LandingReport, LandingReport]) -> None:
+    features, paper = flown
+    assert features.windows and paper.windows
+    f, p = features.windows[0], paper.windows[0]
+    assert f.passed and p.passed
+    assert abs(f.estimate.lateral_m) <= abs(p.estimate.lateral_m) - IMPROVEMENT_M
+    assert abs(f.truth.lateral_m) <= abs(p.truth.lateral_m) - IMPROVEMENT_M
+
+
+def test_features_over_mavlink_end_in_a_defined_safe_state(
+        flown: tuple[LandingReport, LandingReport]) -> None:
+    features, _ = flown
+    assert features.crash_reason is None
+    # Landed and stopped on the runway, or balked (CW_BALK_ROLL) and climbing away.
+    stopped = features.stop is not None and features.stop.on_runway
+    assert stopped or features.balked == 1, features.final_phase
