@@ -84,9 +84,12 @@ def test_demo_lands_and_stops_on_the_runway(flights: tuple[DemoResult, Flight]) 
 
 
 def test_ctrl_c_stops_both_processes(tmp_path: pathlib.Path) -> None:
+    # A test run started in the background (nohup ... &) inherits SIGINT ignored, and Python
+    # then installs no KeyboardInterrupt handler: give the demo the terminal's default.
     proc = subprocess.Popen(
         [sys.executable, "-m", "crosswind.service.cli", "demo", "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     pids: list[int] = []
     assert proc.stdout is not None
     deadline = time.monotonic() + 60.0
