@@ -1,0 +1,47 @@
+"""Before/after table of two sets of campaign results on the same draws (issue #7), as
+markdown. Usage: python scripts/compare_campaigns.py --before DIR [DIR...] --after DIR [DIR...]
+
+Cells are matched by (field, crosswind, mode); only cells present on both sides are shown.
+Each rate is "before -> after" in percent of the cell's runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+from crosswind.sim.campaign import read_results
+from crosswind.sim.campaign_summary import Cell, summarise
+
+
+def _cells(dirs: list[str]) -> dict[tuple[bool, float, str], Cell]:
+    records = [r for d in dirs for r in read_results(pathlib.Path(d) / "results.jsonl")]
+    return {(c.field, c.crosswind_mps, c.mode): c for c in summarise(records)}
+
+
+def table(before: dict[tuple[bool, float, str], Cell],
+          after: dict[tuple[bool, float, str], Cell]) -> str:
+    cols = ("crosswind m/s", "mode", "runs", "window pass", "go-around", "balked after G",
+            "crash", "landed and stopped")
+    rows = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for key in sorted(set(before) & set(after)):
+        b, a = before[key], after[key]
+        wind = f"{key[1]:g} (field)" if key[0] else f"{key[1]:g}"
+        rates = [f"{100 * getattr(b, k).value:.1f} -> {100 * getattr(a, k).value:.1f}"
+                 for k in ("passed", "go_around", "balked", "crash", "landed")]
+        rows.append("| " + " | ".join((wind, key[2], f"{b.runs} / {a.runs}", *rates)) + " |")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", nargs="+", required=True, metavar="DIR")
+    parser.add_argument("--after", nargs="+", required=True, metavar="DIR")
+    args = parser.parse_args(argv)
+    print(table(_cells(args.before), _cells(args.after)), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
