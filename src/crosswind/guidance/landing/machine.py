@@ -154,6 +154,19 @@ def _to(
     return new, (LandingEvent(kind, s.phase, phase, reason, t, window),)
 
 
+def _abort(
+    s: MachineState, t: float, kind: EventKind, cause: str, *, how: str = "",
+    early: bool = False, window: WindowResult | None = None,
+) -> tuple[MachineState, tuple[LandingEvent, ...]]:
+    """Go around to A for ``cause`` (event ``kind``), or hand back on the last attempt."""
+    when = " early" if early else ""
+    if s.attempt >= s.max_attempts:
+        return _to(s, LandingPhase.HAND_BACK, EventKind.HAND_BACK,
+                   f"{cause} on attempt {s.attempt} of {s.max_attempts}: {how}hand back{when}",
+                   t, window)
+    return _to(s, LandingPhase.GO_AROUND, kind, f"{cause}: {how}go around{when} to A", t, window)
+
+
 def transition(
     s: MachineState, i: MachineInputs
 ) -> tuple[MachineState, tuple[LandingEvent, ...]]:
@@ -173,35 +186,21 @@ def transition(
             return _to(s, P.LAND_NO_RETURN, EventKind.WINDOW_PASSED,
                        f"window met at G (lateral {w.lateral_m:+.1f} m, height "
                        f"{w.height_m:+.1f} m, airspeed {w.airspeed_mps:+.1f} m/s)", t, w)
-        why = ", ".join(w.failures())
-        if s.attempt >= s.max_attempts:
-            return _to(s, P.HAND_BACK, EventKind.HAND_BACK,
-                       f"window missed at G ({why}) on attempt {s.attempt} of "
-                       f"{s.max_attempts}: hand back", t, w)
-        return _to(s, P.GO_AROUND, EventKind.WINDOW_FAILED,
-                   f"window missed at G ({why}): go around to A", t, w)
+        return _abort(s, t, EventKind.WINDOW_FAILED,
+                      f"window missed at G ({', '.join(w.failures())})", window=w)
     if s.phase is P.APPROACH and i.predicted_miss is not None:
         # The forecast is not the window: it goes in the reason, never in ``window`` (which
         # reports what was measured at G).
-        f = i.predicted_miss
-        why = ", ".join(f.failures())
-        if s.attempt >= s.max_attempts:
-            return _to(s, P.HAND_BACK, EventKind.HAND_BACK,
-                       f"window predicted to be missed at G ({why}) on attempt {s.attempt} of "
-                       f"{s.max_attempts}: hand back early", t)
-        return _to(s, P.GO_AROUND, EventKind.WINDOW_PREDICTED_MISS,
-                   f"window predicted to be missed at G ({why}): go around early to A", t)
+        why = ", ".join(i.predicted_miss.failures())
+        return _abort(s, t, EventKind.WINDOW_PREDICTED_MISS,
+                      f"window predicted to be missed at G ({why})", early=True)
     if s.phase is P.LAND_NO_RETURN:
         return _to(s, P.SHORT_APPROACH, EventKind.SHORT_APPROACH, "committed: short approach", t)
     if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.on_ground:
         return _to(s, P.TAXI, EventKind.TOUCHDOWN, "on the ground: idle throttle, taxi", t)
     if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.balk is not None:
-        if s.attempt >= s.max_attempts:
-            return _to(s, P.HAND_BACK, EventKind.HAND_BACK,
-                       f"balked landing ({i.balk}) on attempt {s.attempt} of "
-                       f"{s.max_attempts}: climb straight ahead, hand back", t)
-        return _to(s, P.GO_AROUND, EventKind.BALKED_LANDING,
-                   f"balked landing ({i.balk}): climb straight ahead, go around to A", t)
+        return _abort(s, t, EventKind.BALKED_LANDING, f"balked landing ({i.balk})",
+                      how="climb straight ahead, ")
     if s.phase is P.SHORT_APPROACH and i.flare_reached:
         return _to(s, P.FLARING, EventKind.FLARE, "flare height and speed reached", t)
     if s.phase is P.TAXI and i.ground_speed_mps < STOP_SPEED_MPS:
