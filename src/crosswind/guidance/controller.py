@@ -17,6 +17,7 @@ from crosswind.guidance.follow import VFGains, follow
 from crosswind.guidance.geometry import GuidanceError, HalfPlane, course_vector, unwrap_toward
 from crosswind.guidance.landing.entry import entry_legs
 from crosswind.guidance.landing.machine import (
+    BALKABLE_PHASES,
     EventKind,
     LandingEvent,
     LandingPhase,
@@ -314,8 +315,7 @@ def _inputs(
 def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState) -> str | None:
     """Why the landing must be balked now (WindFeatures.balk_roll_rad), or None."""
     limit = config.features.balk_roll_rad
-    if not limit or aircraft.on_ground or cs.machine.phase not in (
-            LandingPhase.SHORT_APPROACH, LandingPhase.FLARING):
+    if not limit or aircraft.on_ground or cs.machine.phase not in BALKABLE_PHASES:
         return None
     h = aircraft.altitude_m
     if h > config.pattern.flare.start_altitude_m or abs(aircraft.roll_rad) <= limit:

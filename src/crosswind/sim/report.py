@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from crosswind.guidance.landing.machine import LandingPhase, check_window
+from crosswind.guidance.landing.machine import BALKABLE_PHASES, LandingPhase, check_window
 from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState
 from crosswind.sim.runner import Flight, FloatArray
@@ -92,7 +92,6 @@ class LandingReport:
     engaged_at_s: float
 
 
-_BALKABLE = frozenset({LandingPhase.SHORT_APPROACH, LandingPhase.FLARING})
 _BALK_TO = frozenset({LandingPhase.GO_AROUND, LandingPhase.HAND_BACK})
 
 
@@ -180,7 +179,7 @@ def build_report(flight: Flight) -> LandingReport:
         final_phase=next((ph for ph in reversed(flight.phase) if ph), ""),
         windows=tuple(windows),
         go_arounds=sum(ev.phase_to is LandingPhase.GO_AROUND for ev in flight.events),
-        balked=sum(ev.phase_from in _BALKABLE and ev.phase_to in _BALK_TO
+        balked=sum(ev.phase_from in BALKABLE_PHASES and ev.phase_to in _BALK_TO
                    for ev in flight.events),
         touchdown=_touchdown(flight),
         crash_reason=flight.crash_reason,

@@ -41,6 +41,8 @@ class LandingPhase(Enum):
 
 
 TERMINAL_PHASES = frozenset({LandingPhase.STOPPED, LandingPhase.HAND_BACK})
+BALKABLE_PHASES = frozenset({LandingPhase.SHORT_APPROACH, LandingPhase.FLARING})
+"""Between G and touchdown: where a balked landing (MachineInputs.balk) goes around."""
 
 
 class EventKind(Enum):
@@ -198,7 +200,7 @@ def transition(
         return _to(s, P.SHORT_APPROACH, EventKind.SHORT_APPROACH, "committed: short approach", t)
     if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.on_ground:
         return _to(s, P.TAXI, EventKind.TOUCHDOWN, "on the ground: idle throttle, taxi", t)
-    if s.phase in (P.SHORT_APPROACH, P.FLARING) and i.balk is not None:
+    if s.phase in BALKABLE_PHASES and i.balk is not None:
         return _abort(s, t, EventKind.BALKED_LANDING, f"balked landing ({i.balk})",
                       how="climb straight ahead, ")
     if s.phase is P.SHORT_APPROACH and i.flare_reached:
