@@ -84,13 +84,15 @@ def test_ll_landing_in_crosswind_meets_the_window_at_g_and_stops_on_the_runway(
     records = daemon.decisions()
     touchdown = next(r for r in records if r["phase"] == "taxi")  # the daemon's estimate
     assert lo <= touchdown["n"] <= hi, f"touched down {touchdown['n']:.1f} m north of A"
+    # The daemon declares the stop on its own (noisy) estimate below 0.5 m/s, so the aircraft
+    # may still be rolling out the last decimetres: it must come to rest within a few seconds.
+    wait_until(lambda: gcs.of_type("VFR_HUD", component=1)[-1].groundspeed < 0.5,
+               "the aircraft at rest (VFR_HUD ground speed < 0.5 m/s)", 10.0)
     last = gcs.of_type("SIMSTATE")[-1]  # the plant's truth
     north, east, _ = ORIGIN.to_ned(last.lat / 1e7, last.lng / 1e7, _O["alt_amsl_m"])
     assert lo <= north <= hi, f"stopped {north:.1f} m north of A (runway {lo:.0f}-{hi:.0f} m)"
     assert abs(east - RUNWAY_E) <= RUNWAY_HALF_WIDTH, (
         f"stopped {east:+.1f} m east of A (runway {2 * RUNWAY_HALF_WIDTH:.0f} m wide)")
-    speed = gcs.of_type("VFR_HUD", component=1)[-1].groundspeed
-    assert speed < 0.5
     assert records[-1]["phase"] in ("taxi", "stopped")
 
 
