@@ -228,3 +228,39 @@ def test_switches_off_replays_the_flight_recorded_before_the_features(spec: Land
         assert (sp.phase.value, sp.leg) == (r.phase, r.leg)
         phases.add(sp.phase)
     assert {LandingPhase.GO_AROUND, LandingPhase.FLARING, LandingPhase.TAXI} <= phases
+
+
+# --- turn anticipation: the feed-forward rolls out before the arc's end ---------------------------
+
+
+def _roll_out_points(spec: LandingSpec, rollout_s: float) -> list[tuple[str, float, float]]:
+    """(arc name, distance left to the arc's exit plane in m, ground speed) where the command
+    first follows the line after each arc of the first attempt (calm air, tau = 1 s)."""
+    features = WindFeatures(feedforward=True, rollout_s=rollout_s)
+    ctrl = LandingController(spec, AircraftLimits(), features=features)
+    run = fly_landing(ctrl, KinematicParams(), PointMass(0.0, -200.0, 0.0, 30.0, 0.0), 320.0)
+    legs = {leg.name: leg for leg in ctrl.pattern.legs}
+    out = []
+    for (_, a), (s, b) in zip(run.samples, run.samples[1:], strict=False):
+        before, after = legs.get(a.setpoints.leg), legs.get(b.setpoints.leg)
+        if (before is None or after is None or before is after
+                or isinstance(before.primitive, Line) or not isinstance(after.primitive, Line)):
+            continue
+        assert before.exit_plane is not None
+        out.append((before.name, -before.exit_plane.signed_distance(s.position_ned),
+                    s.ground_speed_mps))
+    return out
+
+
+def test_feedforward_rolls_out_onto_the_line_rollout_s_before_the_arc_ends(
+        spec: LandingSpec) -> None:
+    # With the lead stopping at the tangent point the bank (lagging seconds behind the command
+    # on a differential-thrust roll loop) carries the turn past the line: start 2 s early.
+    early = _roll_out_points(spec, 2.0)
+    at_tangent = _roll_out_points(spec, 0.0)
+    assert early and len(early) == len(at_tangent)
+    step_m = 0.25 * 14.0  # one control period at the model's ground speed
+    for name, left_m, v_g in early:
+        assert 2.0 * v_g - step_m <= left_m <= 2.0 * v_g + step_m, (name, left_m, v_g)
+    for name, left_m, _ in at_tangent:
+        assert -step_m <= left_m <= 0.0, (name, left_m)

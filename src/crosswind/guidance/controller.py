@@ -97,6 +97,9 @@ class WindFeatures:
         go around (climbing straight ahead first) when the roll exceeds this below the flare
         start height between G and touchdown; 0 is off. The tips clear the runway to ~5 deg,
         and the differential-thrust roll loop needs seconds to level the wings.
+        rollout_s: with the feed-forward, follow the next leg once a curved leg's exit onto a
+        line is within rollout_s of ground speed: the bank takes that long to come off (roll
+        loop), so a lead that stops at the tangent point carries the turn past the line.
     """
 
     wind_radius: bool = False
@@ -110,6 +113,7 @@ class WindFeatures:
     predict_persist_s: float = 2.0
     predict_margin: float = 0.2
     balk_roll_rad: float = 0.0
+    rollout_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -120,6 +124,9 @@ class WindFeatures:
         if not (math.isfinite(b) and b >= 0.0):
             raise GuidanceError(f"WindFeatures.feasibility_buffer_mps must be a finite number "
                                 f">= 0, got {b!r}")
+        if not (math.isfinite(self.rollout_s) and self.rollout_s >= 0.0):
+            raise GuidanceError(f"WindFeatures.rollout_s must be a finite number >= 0, got "
+                                f"{self.rollout_s!r}")
         r = self.balk_roll_rad
         if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
             raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "
@@ -361,15 +368,33 @@ def _shaped(
     return cmd if course == cmd.course_rad else replace(cmd, course_rad=course)
 
 
+def _followed_leg(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState) -> Leg:
+    """The current leg, or with the feed-forward on the next one when it is a line whose start
+    the aircraft reaches within ``rollout_s`` (WindFeatures): turn anticipation."""
+    leg = cs.route[cs.leg_index]
+    f = config.features
+    if not f.feedforward or f.rollout_s == 0.0 or cs.leg_index + 1 >= len(cs.route):
+        return leg
+    nxt = cs.route[cs.leg_index + 1]
+    if (isinstance(leg.primitive, Line) or not isinstance(nxt.primitive, Line)
+            or leg.exit_plane is None or not cs.armed):
+        return leg
+    remaining = -leg.exit_plane.signed_distance(aircraft.position_ned)
+    return nxt if 0.0 <= remaining < aircraft.ground_speed_mps * f.rollout_s else leg
+
+
 def _setpoints(
     config: ControllerConfig, cs: ControllerState, aircraft: AircraftState,
     wind: WindEstimate | None = None,
 ) -> tuple[ControllerState, Setpoints]:
     phase = cs.machine.phase
     p = config.pattern
-    leg = cs.route[cs.leg_index]
+    leg = _followed_leg(config, cs, aircraft)
     if phase in _FOLLOWED:
-        cmd, memory = follow(leg.primitive, aircraft, config.gains, cs.helix_memory)
+        current = leg is cs.route[cs.leg_index]
+        cmd, memory = follow(leg.primitive, aircraft, config.gains,
+                             cs.helix_memory if current else None)
+        memory = memory if current else cs.helix_memory
         cmd = _shaped(config, leg, aircraft, cmd, wind)
         return replace(cs, helix_memory=memory), Setpoints(
             cmd.course_rad, cmd.altitude_m, cmd.airspeed_mps, phase, False, config.max_bank_rad,

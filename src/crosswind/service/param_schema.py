@@ -109,6 +109,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
            "and helices (course lead, wind-corrected ground speed)"),
         _p("CW_FF_TAU", f.course_tau_s, 0.1, 10, "s", "time constant of the autopilot's course "
            "loop (feed-forward lead, window forecast, final length)"),
+        _p("CW_FF_ROLLOUT", f.rollout_s, 0, 10, "s", "with the feed-forward: start rolling "
+           "out onto a line this long before the arc ends (0 at the tangent point)"),
         _p("CW_FEAS_ENABLE", int(f.feasibility), 0, 1, "", "1: once the wind reaches the "
            "airspeed, limit the course command to bearings the aircraft can make good"),
         _p("CW_FEAS_BUF", f.feasibility_buffer_mps, 0, 5, "m/s",
@@ -202,6 +204,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_persist_s=values.get("CW_PRED_PERS", d.predict_persist_s),
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
+        rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
     )
 
 
