@@ -7,6 +7,7 @@ import math
 import pytest
 
 from crosswind.guidance.feedforward import (
+    altitude_lead,
     curvature_lead,
     feasible_course,
     required_heading_rate,
@@ -131,3 +132,30 @@ def test_buffer_at_the_airspeed_leaves_only_the_downwind_course_and_invalid_wind
     assert feasible_course(0.0, 0.0, 13.0, wind(0.0, 14.0, valid=False), 1.5) == 0.0
     with pytest.raises(GuidanceError, match=r"buffer_mps must be a finite number >= 0"):
         feasible_course(0.0, 0.0, 13.0, None, math.nan)
+
+
+# --- altitude lead on the glide -----------------------------------------------------------------
+
+
+def test_altitude_lead_is_the_glide_height_lost_over_the_lead_time() -> None:
+    # F (50 m N, 30 m up) to G (180 m N, 15 m up): 15 m over 130 m; 11 m/s for 2 s = 22 m.
+    glide = Line.through((50.0, 0.0, -30.0), (180.0, 0.0, -15.0), 11.0)
+    assert altitude_lead(glide, 11.0, 2.0) == pytest.approx(-15.0 / 130.0 * 22.0)
+    climb = Line.through((0.0, 0.0, -15.0), (0.0, 100.0, -25.0), 11.0)
+    assert altitude_lead(climb, 10.0, 1.0) == pytest.approx(1.0)
+    level = Line.through((0.0, 0.0, -30.0), (100.0, 0.0, -30.0), 11.0)
+    assert altitude_lead(level, 11.0, 2.0) == 0.0
+
+
+def test_altitude_lead_on_a_helix_follows_its_path_angle_and_orbits_get_none() -> None:
+    helix = Helix((0.0, 0.0), 100.0, 1, 0.0, math.radians(-5.0), 50.0, 12.0)
+    assert altitude_lead(helix, 12.0, 1.5) == pytest.approx(math.tan(math.radians(-5.0)) * 18.0)
+    assert altitude_lead(Orbit((0.0, 0.0, -50.0), 100.0, 1, 12.0), 12.0, 1.5) == 0.0
+    assert altitude_lead(helix, 12.0, 0.0) == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.5, math.nan, math.inf])
+def test_altitude_lead_refuses_a_bad_lead_time(bad: float) -> None:
+    glide = Line.through((50.0, 0.0, -30.0), (180.0, 0.0, -15.0), 11.0)
+    with pytest.raises(GuidanceError, match="lead_s"):
+        altitude_lead(glide, 11.0, bad)

@@ -264,3 +264,23 @@ def test_feedforward_rolls_out_onto_the_line_rollout_s_before_the_arc_ends(
         assert 2.0 * v_g - step_m <= left_m <= 2.0 * v_g + step_m, (name, left_m, v_g)
     for name, left_m, _ in at_tangent:
         assert -step_m <= left_m <= 0.0, (name, left_m)
+
+
+# --- altitude lead: the height loop's lag on the glide -------------------------------------------
+
+
+def _height_at_g(spec: LandingSpec, lead_s: float) -> float:
+    ctrl = LandingController(spec, AircraftLimits(), features=WindFeatures(altitude_lead_s=lead_s))
+    model = KinematicParams(altitude_tau_s=3.0)
+    run = fly_landing(ctrl, model, PointMass(0.0, -200.0, 0.0, 30.0, 0.0), 320.0)
+    return next(e.window.height_m for _, o in run.samples for e in o.events
+                if e.window is not None)
+
+
+def test_altitude_lead_takes_the_height_lag_at_g_out(spec: LandingSpec) -> None:
+    # F-G descends 15 m over 130 m at 11-12 m/s: ~1.3 m/s of sink, which a 3 s height loop
+    # trails by ~4 m at G. Leading the target by the loop's time constant removes most of it.
+    lagging = _height_at_g(spec, 0.0)
+    led = _height_at_g(spec, 3.0)
+    assert lagging > 2.5
+    assert abs(led) < 0.3 * lagging

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from crosswind.guidance.feedforward import curvature_lead, feasible_course
+from crosswind.guidance.feedforward import altitude_lead, curvature_lead, feasible_course
 from crosswind.guidance.follow import VFGains, follow
 from crosswind.guidance.geometry import GuidanceError, HalfPlane, course_vector, unwrap_toward
 from crosswind.guidance.landing.entry import entry_legs
@@ -100,6 +100,8 @@ class WindFeatures:
         rollout_s: with the feed-forward, follow the next leg once a curved leg's exit onto a
         line is within rollout_s of ground speed: the bank takes that long to come off (roll
         loop), so a lead that stops at the tangent point carries the turn past the line.
+        altitude_lead_s: command the height the line or helix has this many seconds of ground
+        speed ahead (the autopilot's height loop lags a descending target); 0 is off.
     """
 
     wind_radius: bool = False
@@ -114,6 +116,7 @@ class WindFeatures:
     predict_margin: float = 0.2
     balk_roll_rad: float = 0.0
     rollout_s: float = 2.0
+    altitude_lead_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -124,9 +127,11 @@ class WindFeatures:
         if not (math.isfinite(b) and b >= 0.0):
             raise GuidanceError(f"WindFeatures.feasibility_buffer_mps must be a finite number "
                                 f">= 0, got {b!r}")
-        if not (math.isfinite(self.rollout_s) and self.rollout_s >= 0.0):
-            raise GuidanceError(f"WindFeatures.rollout_s must be a finite number >= 0, got "
-                                f"{self.rollout_s!r}")
+        for name in ("rollout_s", "altitude_lead_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise GuidanceError(f"WindFeatures.{name} must be a finite number >= 0, got "
+                                    f"{v!r}")
         r = self.balk_roll_rad
         if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
             raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "
@@ -355,9 +360,10 @@ def step(
 
 def _shaped(
     config: ControllerConfig, leg: Leg, aircraft: AircraftState, cmd: GuidanceCommand,
-    wind: WindEstimate | None,
+    wind: WindEstimate | None, before_g: bool,
 ) -> GuidanceCommand:
-    """The follower's command with the switched-on course corrections (feedforward.py)."""
+    """The follower's command with the switched-on course and height corrections
+    (feedforward.py)."""
     f = config.features
     course = cmd.course_rad
     if f.feedforward:
@@ -365,7 +371,15 @@ def _shaped(
     if f.feasibility:
         course = feasible_course(course, aircraft.course_rad, aircraft.airspeed_mps, wind,
                                  f.feasibility_buffer_mps)
-    return cmd if course == cmd.course_rad else replace(cmd, course_rad=course)
+    lead_m = 0.0
+    # Only up to G: past it the glide to the flare is the paper's (a lower short approach
+    # meets the flare with more sink and lands nose-down).
+    if f.altitude_lead_s > 0.0 and before_g:
+        lead_m = altitude_lead(leg.primitive, aircraft.ground_speed_mps, f.altitude_lead_s)
+    if course == cmd.course_rad and lead_m == 0.0:
+        return cmd
+    return replace(cmd, course_rad=course, altitude_m=cmd.altitude_m + lead_m,
+                   altitude_error_m=cmd.altitude_error_m + lead_m)
 
 
 def _followed_leg(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState) -> Leg:
@@ -395,7 +409,8 @@ def _setpoints(
         cmd, memory = follow(leg.primitive, aircraft, config.gains,
                              cs.helix_memory if current else None)
         memory = memory if current else cs.helix_memory
-        cmd = _shaped(config, leg, aircraft, cmd, wind)
+        cmd = _shaped(config, leg, aircraft, cmd, wind,
+                      cs.leg_index <= cs.route_start + config.pattern.gate_index)
         return replace(cs, helix_memory=memory), Setpoints(
             cmd.course_rad, cmd.altitude_m, cmd.airspeed_mps, phase, False, config.max_bank_rad,
             cmd.crosstrack_error_m, cmd.altitude_error_m,

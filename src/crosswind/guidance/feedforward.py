@@ -25,6 +25,12 @@ responds to the heading, so the buffer keeps gain in the course loop. The edge i
 the side of the current course (hysteresis: a command near straight upwind would otherwise
 flip between the two edges from one update to the next). The command then never asks for a
 track the aircraft cannot make good.
+
+Altitude lead (lines and helices). The autopilot's height loop (TECS on a continuously updated
+GUIDED_CHANGE_ALTITUDE target) lags a descending target by roughly its time constant, so on
+the glide the aircraft sits sink rate x lag above the path of eq. (4) / eq. (18): at G that is
+a steady part of the height bias the window checks. Commanding the path's height lead_s of
+ground speed further on removes it.
 """
 
 from __future__ import annotations
@@ -135,6 +141,22 @@ def feasible_course(
     return reference_rad + wrap_pi(limited - reference_rad)
 
 
+def altitude_lead(primitive: Primitive, ground_speed_mps: float, lead_s: float) -> float:
+    """Metres to add to the follower's height command: the path's height change over the next
+    ``lead_s`` of ground speed (negative on a descent; 0 on orbits; module docstring)."""
+    if not (math.isfinite(lead_s) and lead_s >= 0.0):
+        raise GuidanceError(f"lead_s must be a finite number >= 0, got {lead_s!r}")
+    if isinstance(primitive, Line):
+        q_n, q_e, q_d = primitive.direction
+        slope = -q_d / math.hypot(q_n, q_e)  # dh / d(along-track), eq. (4)
+    elif isinstance(primitive, Helix):
+        slope = math.tan(primitive.path_angle_rad)  # eq. (18): h = h_0 + t R tan(gamma_h)
+    else:
+        return 0.0
+    return slope * max(ground_speed_mps, 0.0) * lead_s
+
+
 __all__ = [
-    "curvature_lead", "feasible_course", "required_heading_rate", "steady_orbit_offset",
+    "altitude_lead", "curvature_lead", "feasible_course", "required_heading_rate",
+    "steady_orbit_offset",
 ]

@@ -11,8 +11,8 @@ read when a landing pattern is planned, so during a landing they are stored and 
 the next pattern, never mid-approach. LIVE parameters take effect at once.
 
 The wind-aware features beyond the paper (CW_WIND_SRC, CW_WIND_RMIN, CW_FF_*, CW_FEAS_*,
-CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*) are switches, all OFF by default until a campaign
-shows they help; with them off the guidance is the paper's.
+CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_ROLL) are switches, all OFF by
+default until a campaign shows they help; with them off the guidance is the paper's.
 """
 
 from __future__ import annotations
@@ -111,6 +111,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
            "loop (feed-forward lead, window forecast, final length)"),
         _p("CW_FF_ROLLOUT", f.rollout_s, 0, 10, "s", "with the feed-forward: start rolling "
            "out onto a line this long before the arc ends (0 at the tangent point)"),
+        _p("CW_ALT_LEAD", f.altitude_lead_s, 0, 10, "s", "height command this far ahead "
+           "on the glide (the autopilot's height lag); 0 off"),
         _p("CW_FEAS_ENABLE", int(f.feasibility), 0, 1, "", "1: once the wind reaches the "
            "airspeed, limit the course command to bearings the aircraft can make good"),
         _p("CW_FEAS_BUF", f.feasibility_buffer_mps, 0, 5, "m/s",
@@ -205,6 +207,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
+        altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
     )
 
 
