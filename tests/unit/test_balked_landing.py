@@ -10,7 +10,12 @@ from dataclasses import replace
 import pytest
 import yaml
 
-from crosswind.guidance.controller import BALK_CLIMB_OUT_M, LandingController, WindFeatures
+from crosswind.guidance.controller import (
+    BALK_CLIMB_OUT_M,
+    DEFAULT_FLARE_BANK_RAD,
+    LandingController,
+    WindFeatures,
+)
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.machine import (
     EventKind,
@@ -97,13 +102,24 @@ def test_rolled_in_the_flare_climbs_straight_ahead_to_a_height_then_turns(
     a = spec.wp("A")
     assert climb.name == "balk climb-out" and isinstance(climb.primitive, Line)
     assert climb.exit_plane is not None
-    # Along the runway heading (north), at A's height and speed, BALK_CLIMB_OUT_M long.
+    # Along the runway heading (north), to A's height at the speed it has (not A's: the height
+    # loop would dive for it), BALK_CLIMB_OUT_M long.
     assert climb.primitive.direction == pytest.approx((1.0, 0.0, 0.0))
     assert climb.primitive.origin[2] == pytest.approx(-a.altitude_m)
     assert climb.exit_plane.point[0] - st.position_ned[0] == pytest.approx(BALK_CLIMB_OUT_M)
     sp = out.setpoints
-    assert sp.altitude_m == pytest.approx(a.altitude_m) and sp.airspeed_mps == a.airspeed_mps
+    v = max(st.airspeed_mps, spec.flare.touchdown_airspeed_mps)
+    assert sp.altitude_m == pytest.approx(a.altitude_m) and sp.airspeed_mps == pytest.approx(v)
+    assert v < a.airspeed_mps
     assert abs(sp.course_rad) < math.radians(2.0)  # no turn yet: straight ahead
+    # Wings level (the flare's bank limit) until back above the flare height, then the normal.
+    assert sp.max_bank_rad == pytest.approx(DEFAULT_FLARE_BANK_RAD)
+    h_flare = ctrl.pattern.flare.start_altitude_m
+    higher = ctrl.update(replace(st, time_s=st.time_s + 2.0, roll_rad=0.0,
+                                 position_ned=(st.position_ned[0] + 20.0, st.position_ned[1],
+                                               -(h_flare + 1.0))))
+    assert higher.setpoints.leg == "balk climb-out"
+    assert higher.setpoints.max_bank_rad == pytest.approx(AircraftLimits().max_bank_rad)
     # The turn back to A starts only after the climb-out.
     assert cs.route[1].name.startswith("go-around")
 
@@ -144,3 +160,17 @@ def test_closed_loop_a_gust_rolled_flare_goes_around_instead_of_striking_a_tip()
     (ev,) = [e for e in balked.events if e.kind is EventKind.BALKED_LANDING]
     after_balk = balked.series["t"] > ev.time_s + 20.0
     assert balked.series["truth_h"][after_balk].min() > 10.0  # climbed away, stayed up
+
+
+def test_a_wing_down_in_the_flare_balks_even_while_still_above_the_flare_height(
+        spec: LandingSpec) -> None:
+    # The flare starts at I along the track: an aircraft still high there (the height loop
+    # trails the glide) must not wait to sink to the flare height with a wing going down.
+    ctrl = _controller(spec, 4.0)
+    st = _to_flare(ctrl)
+    h_flare = ctrl.pattern.flare.start_altitude_m
+    high = replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(6.0),
+                   position_ned=(st.position_ned[0], st.position_ned[1], -(h_flare + 2.5)))
+    out = ctrl.update(high)
+    assert ctrl.phase is P.GO_AROUND
+    assert [e.kind for e in out.events] == [EventKind.BALKED_LANDING]

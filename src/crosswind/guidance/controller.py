@@ -94,9 +94,10 @@ class WindFeatures:
         and a final long enough to settle (landing/placement.py). predict_window: from F on,
         go around early when the forecast at G misses the window widened by predict_margin (a
         fraction) for predict_persist_s (landing/predict.py). balk_roll_rad: balked landing,
-        go around (climbing straight ahead first) when the roll exceeds this below the flare
-        start height between G and touchdown; 0 is off. The tips clear the runway to ~5 deg,
-        and the differential-thrust roll loop needs seconds to level the wings.
+        go around (climbing straight ahead first) when the roll exceeds this in the flare, or
+        below the flare start height between G and the flare; 0 is off. The tips clear the
+        runway to ~5 deg, and the differential-thrust roll loop needs seconds to level the
+        wings.
         rollout_s: with the feed-forward, follow the next leg once a curved leg's exit onto a
         line is within rollout_s of ground speed: the bank takes that long to come off (roll
         loop), so a lead that stops at the tangent point carries the turn past the line.
@@ -228,7 +229,10 @@ def _extended(
 
 BALK_CLIMB_OUT_M = 200.0
 """A balked landing flies this far straight ahead along the runway heading, climbing to A's
-height, before it turns back to A: a turn near the runway would put a wing tip on it."""
+height at the airspeed it has (at least the touchdown airspeed), before it turns back to A: a
+turn near the runway would put a wing tip on it, and asking a slow aircraft near the ground for
+A's speed makes the height loop trade height for it first."""
+BALK_LEG = "balk climb-out"
 
 
 def _start_route(
@@ -240,9 +244,9 @@ def _start_route(
         u = course_vector(rw.heading_rad)
         p0 = (aircraft.position_ned[0], aircraft.position_ned[1], -a.altitude_m)
         p1 = (p0[0] + BALK_CLIMB_OUT_M * u[0], p0[1] + BALK_CLIMB_OUT_M * u[1], p0[2])
-        climb = (Leg("balk climb-out", Line.through(p0, p1, a.airspeed_mps), HalfPlane(p1, u)),)
-        aircraft = replace(aircraft, position_ned=p1,
-                           velocity_ned=(u[0] * a.airspeed_mps, u[1] * a.airspeed_mps, 0.0))
+        v = max(aircraft.airspeed_mps, config.pattern.spec.flare.touchdown_airspeed_mps)
+        climb = (Leg(BALK_LEG, Line.through(p0, p1, v), HalfPlane(p1, u)),)
+        aircraft = replace(aircraft, position_ned=p1, velocity_ned=(u[0] * v, u[1] * v, 0.0))
     start = climb + entry_legs(config.pattern, aircraft, config.turn_radius_m, prefix=prefix,
                                allow_direct_join=prefix == "entry")
     return start + config.pattern.legs, len(start)
@@ -330,7 +334,11 @@ def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState
     if not limit or aircraft.on_ground or cs.machine.phase not in BALKABLE_PHASES:
         return None
     h = aircraft.altitude_m
-    if h > config.pattern.flare.start_altitude_m or abs(aircraft.roll_rad) <= limit:
+    # In the flare at any height (it starts at I along the track, and an aircraft still high
+    # there is no safer with a wing down); before it, below the flare height.
+    flaring = cs.machine.phase is LandingPhase.FLARING
+    if (not flaring and h > config.pattern.flare.start_altitude_m) or (
+            abs(aircraft.roll_rad) <= limit):
         return None
     return (f"roll {math.degrees(aircraft.roll_rad):+.1f} deg beyond "
             f"{math.degrees(limit):.1f} deg at {h:.1f} m")
@@ -411,8 +419,12 @@ def _setpoints(
         memory = memory if current else cs.helix_memory
         cmd = _shaped(config, leg, aircraft, cmd, wind,
                       cs.leg_index <= cs.route_start + config.pattern.gate_index)
+        # A balked landing keeps the wings level (the flare's bank limit) until it is back
+        # above the flare height: a bank near the runway puts a tip on it.
+        low_balk = (leg.name == BALK_LEG and aircraft.altitude_m <= p.flare.start_altitude_m)
+        bank = config.flare_max_bank_rad if low_balk else config.max_bank_rad
         return replace(cs, helix_memory=memory), Setpoints(
-            cmd.course_rad, cmd.altitude_m, cmd.airspeed_mps, phase, False, config.max_bank_rad,
+            cmd.course_rad, cmd.altitude_m, cmd.airspeed_mps, phase, False, bank,
             cmd.crosstrack_error_m, cmd.altitude_error_m,
             cmd.airspeed_mps - aircraft.airspeed_mps, leg.name)
     if phase is LandingPhase.FLARING:

@@ -128,7 +128,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_PRED_MARG", f.predict_margin, 0, 2, "",
            "window forecast: a miss is beyond the window by this fraction of each limit"),
         _p("CW_BALK_ROLL", math.degrees(f.balk_roll_rad), 0, 30, "deg", "balked landing: "
-           "below the flare height, go around straight ahead when |roll| exceeds this (0 off)"),
+           "in the flare or below its height, go around straight ahead when |roll| exceeds this "
+           "(0 off)"),
     ]
 
 
