@@ -1,7 +1,7 @@
-"""Issue #7 over MAVLink: the demo scenario with the helpful wind-aware features on
-(config/scenarios/demo_ll_3ms_features.yaml: curvature feed-forward, circuit placement,
-bearing feasibility, balked landing) flown by the daemon against the plant processes meets the
-window at G closer to the centre line than the paper's guidance does on the same scenario."""
+"""Issue #7 over MAVLink: the demo scenario with the tuned beyond-the-paper set
+(config/scenarios/demo_ll_3ms_features.yaml: line gain 0.5, altitude lead, bearing
+feasibility, balked landing) flown by the daemon against the plant processes meets the window
+at G closer to the centre line than the paper's guidance does on the same scenario."""
 
 from __future__ import annotations
 
@@ -17,9 +17,10 @@ from crosswind.sim.scenario import load_scenario
 pytestmark = pytest.mark.integration
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "config" / "scenarios"
-# In process the paper's guidance meets G at -4.4 m (estimate) / -7.3 m (truth) on this seed and
-# the features at -1.0 / -4.1 m; test_demo.py shows the two transports agree within 2 m.
-IMPROVEMENT_M = 2.0
+# On this seed the paper's guidance meets G at -4.4 m (estimate) / -7.3 m (truth) and the tuned
+# set at +0.6 / -2.3 m in process, +0.4 / -2.5 m over MAVLink (test_demo.py: the two transports
+# agree within 2 m).
+IMPROVEMENT_M = 3.0
 
 
 @pytest.fixture(scope="module")
