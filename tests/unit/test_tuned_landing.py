@@ -1,0 +1,69 @@
+"""The tuned beyond-the-paper set on single campaign draws (in process, the plant and the
+guidance library; issue #7). Each test names the draw (docs/campaigns.md: crosswind / mode /
+index, seeded from the campaign's master seed 0) and flies it with and without one switch."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from crosswind.guidance.landing.machine import EventKind
+from crosswind.sim.campaign import CampaignSpec, build_scenario
+from crosswind.sim.report import build_report
+from crosswind.sim.runner import Flight, run_scenario
+from crosswind.sim.scenario import Scenario
+
+TUNED = {"CW_VF_KLINE": 0.5, "CW_WIND_SRC": 1, "CW_FEAS_ENABLE": 1, "CW_ALT_LEAD": 2.0,
+         "CW_BALK_ROLL": 4.0}
+
+
+def _draw(key: str, duration_s: float = 200.0) -> Scenario:
+    cond, mode, index = key.split("/")
+    field = cond.startswith("field")
+    spec = CampaignSpec(modes=(mode,), crosswinds_mps=(float(cond.split("x")[-1]),),
+                        runs=int(index) + 1, field=field,
+                        duration_s=None if field else duration_s)
+    (task,) = [t for t in spec.tasks() if t.key == key]
+    return build_scenario(task)[0]
+
+
+def _fly(s: Scenario, **parameters: float) -> Flight:
+    return run_scenario(replace(s, parameters={**s.parameters, **parameters}))
+
+
+@pytest.mark.parametrize("key", ["x5/ll/9", "x5/ll/49"])
+def test_the_line_gain_takes_the_offset_at_g_out_in_gusty_crosswind(key: str) -> None:
+    # The paper's kbar 0.1 on lines turns a 5 m offset into ~1 deg of course correction, less
+    # than the slow course loop's own error in 5 m/s of gusty crosswind: these draws reach G
+    # 14 m upwind of the final. kbar 0.5 pulls them in.
+    s = _draw(key)
+    paper = build_report(_fly(s)).windows[0]
+    tuned = build_report(_fly(s, CW_VF_KLINE=0.5)).windows[0]
+    assert not paper.passed and abs(paper.estimate.lateral_m) > 12.0
+    assert tuned.passed and abs(tuned.estimate.lateral_m) < 3.0
+
+
+def test_the_altitude_lead_takes_the_height_lag_at_g_out_in_calm_air() -> None:
+    s = _draw("x0/ll/0")
+    lagging = build_report(_fly(s, CW_VF_KLINE=0.5)).windows[0]
+    led = build_report(_fly(s, CW_VF_KLINE=0.5, CW_ALT_LEAD=2.0)).windows[0]
+    assert lagging.estimate.height_m > 1.5
+    assert abs(led.estimate.height_m) < 0.5 * lagging.estimate.height_m
+
+
+def test_field_condition_a_wing_going_down_high_in_the_flare_goes_around_not_into_the_ground(
+        ) -> None:
+    # field-x5.5/helix/16: the flare starts (at I) ~6 m up and a gust rolls the wing past 20
+    # deg within 1.5 s; without the balk it strikes a tip. The tuned set balks at once and the
+    # aircraft climbs away.
+    s = _draw("field-x5.5/helix/16")
+    unbalked = {**TUNED, "CW_BALK_ROLL": 0.0}
+    crashed = _fly(s, **unbalked)
+    assert crashed.crash_reason is not None and "wing-tip strike" in crashed.crash_reason
+    flown = _fly(s, **TUNED)
+    assert flown.crash_reason is None
+    balks = [e for e in flown.events if e.kind is EventKind.BALKED_LANDING]
+    assert balks
+    after = flown.series["t"] > balks[0].time_s + 20.0
+    assert flown.series["truth_h"][after].min() > 10.0
