@@ -1,0 +1,73 @@
+"""The switches of the wind-aware features beyond the paper (issue #7), one frozen dataclass
+the controller reads: every switch off is the paper's guidance (controller.py)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from crosswind.guidance.geometry import GuidanceError
+from crosswind.guidance.landing.predict import PredictConfig
+
+
+@dataclass(frozen=True, slots=True)
+class WindFeatures:
+    """The wind-aware features (beyond the paper), each OFF by default: with every switch off
+    the controller behaves exactly as the paper's guidance.
+
+    wind_radius: size R_min of eq. (12) with the valid wind estimate at planning time instead
+        of the configured max wind. feedforward: curvature feed-forward on orbits and helices
+        (feedforward.py) with the course-loop time constant course_tau_s. feasibility: once the wind
+        reaches the airspeed, limit the course command to the feasible downwind cone shrunk by
+        feasibility_buffer_mps (not in the flare). place_for_wind: circuit side from the wind
+        and a final long enough to settle (landing/placement.py). predict_window: from F on,
+        go around early when the forecast at G misses the window widened by predict_margin (a
+        fraction) for predict_persist_s (landing/predict.py). balk_roll_rad: balked landing,
+        go around (climbing straight ahead first) when the roll exceeds this in the flare, or
+        below the flare start height between G and the flare; 0 is off. The tips clear the
+        runway to ~5 deg, and the differential-thrust roll loop needs seconds to level the
+        wings.
+        rollout_s: with the feed-forward, follow the next leg once a curved leg's exit onto a
+        line is within rollout_s of ground speed: the bank takes that long to come off (roll
+        loop), so a lead that stops at the tangent point carries the turn past the line.
+        altitude_lead_s: command the height the line or helix has this many seconds of ground
+        speed ahead (the autopilot's height loop lags a descending target); 0 is off.
+    """
+
+    wind_radius: bool = False
+    feedforward: bool = False
+    course_tau_s: float = 1.0
+    feasibility: bool = False
+    feasibility_buffer_mps: float = 1.5
+    place_for_wind: bool = False
+    predict_window: bool = False
+    predict_horizon_s: float = 5.0
+    predict_persist_s: float = 2.0
+    predict_margin: float = 0.2
+    balk_roll_rad: float = 0.0
+    rollout_s: float = 2.0
+    altitude_lead_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise GuidanceError(f"WindFeatures.{name} must be a finite number > 0, got {v!r}")
+        b = self.feasibility_buffer_mps
+        if not (math.isfinite(b) and b >= 0.0):
+            raise GuidanceError(f"WindFeatures.feasibility_buffer_mps must be a finite number "
+                                f">= 0, got {b!r}")
+        for name in ("rollout_s", "altitude_lead_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise GuidanceError(f"WindFeatures.{name} must be a finite number >= 0, got "
+                                    f"{v!r}")
+        r = self.balk_roll_rad
+        if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
+            raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "
+                                f"{r!r}")
+
+    @property
+    def predict_config(self) -> PredictConfig:
+        return PredictConfig(self.course_tau_s, self.predict_horizon_s, self.predict_persist_s,
+                             margin=self.predict_margin)
