@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from crosswind.guidance.geometry import GuidanceError
+from crosswind.guidance.geometry import GuidanceError, require_at_least
 from crosswind.guidance.landing.predict import PredictConfig
 
 
@@ -50,18 +50,9 @@ class WindFeatures:
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise GuidanceError(f"WindFeatures.{name} must be a finite number > 0, got {v!r}")
-        b = self.feasibility_buffer_mps
-        if not (math.isfinite(b) and b >= 0.0):
-            raise GuidanceError(f"WindFeatures.feasibility_buffer_mps must be a finite number "
-                                f">= 0, got {b!r}")
-        for name in ("rollout_s", "altitude_lead_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise GuidanceError(f"WindFeatures.{name} must be a finite number >= 0, got "
-                                    f"{v!r}")
+            require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
+        for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s"):
+            require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         r = self.balk_roll_rad
         if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
             raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "

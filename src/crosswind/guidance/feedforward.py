@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 
 from crosswind.guidance.follow import VFGains
-from crosswind.guidance.geometry import GuidanceError, wrap_pi
+from crosswind.guidance.geometry import require_at_least, wrap_pi
 from crosswind.guidance.primitives import Helix, Line, Orbit, Primitive
 from crosswind.guidance.state import AircraftState
 from crosswind.guidance.wind import WindEstimate, usable
@@ -81,8 +81,7 @@ def curvature_lead(
 ) -> float:
     """Course lead (rad) to add to the VF command on ``primitive``: tau psi_dot (module
     docstring), faded with track proximity; 0 on lines and where the course is infeasible."""
-    if not (math.isfinite(course_tau_s) and course_tau_s >= 0.0):
-        raise GuidanceError(f"course_tau_s must be a finite number >= 0, got {course_tau_s!r}")
+    require_at_least("course_tau_s", course_tau_s, 0.0)
     circle = _circle(primitive)
     if circle is None or course_tau_s == 0.0:
         return 0.0
@@ -121,8 +120,7 @@ def feasible_course(
     """``course_rad`` limited to the courses the aircraft can make good (module docstring),
     unwrapped to within pi of ``reference_rad`` (the current course). Unchanged when the wind
     is invalid, absent or below the airspeed."""
-    if not (math.isfinite(buffer_mps) and buffer_mps >= 0.0):
-        raise GuidanceError(f"buffer_mps must be a finite number >= 0, got {buffer_mps!r}")
+    require_at_least("buffer_mps", buffer_mps, 0.0)
     w = usable(wind)
     if w is None:
         return course_rad
@@ -144,8 +142,7 @@ def feasible_course(
 def altitude_lead(primitive: Primitive, ground_speed_mps: float, lead_s: float) -> float:
     """Metres to add to the follower's height command: the path's height change over the next
     ``lead_s`` of ground speed (negative on a descent; 0 on orbits; module docstring)."""
-    if not (math.isfinite(lead_s) and lead_s >= 0.0):
-        raise GuidanceError(f"lead_s must be a finite number >= 0, got {lead_s!r}")
+    require_at_least("lead_s", lead_s, 0.0)
     if isinstance(primitive, Line):
         q_n, q_e, q_d = primitive.direction
         slope = -q_d / math.hypot(q_n, q_e)  # dh / d(along-track), eq. (4)

@@ -39,6 +39,15 @@ def require_finite(name: str, value: float) -> float:
     return value
 
 
+def require_at_least(name: str, value: float, low: float, *, strict: bool = False) -> float:
+    """Return ``value`` or raise GuidanceError naming ``name`` unless it is a finite number
+    >= ``low`` (> with ``strict``)."""
+    if not (math.isfinite(value) and (value > low if strict else value >= low)):
+        raise GuidanceError(f"{name} must be a finite number {'>' if strict else '>='} {low:g}, "
+                            f"got {value!r}")
+    return value
+
+
 def require_positive(name: str, value: float) -> float:
     """Return ``value`` or raise GuidanceError when it is not a finite number > 0."""
     require_finite(name, value)

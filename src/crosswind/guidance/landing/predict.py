@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 from crosswind.guidance.follow import VFGains
-from crosswind.guidance.geometry import GuidanceError, Vec3
+from crosswind.guidance.geometry import Vec3, require_at_least
 from crosswind.guidance.landing.machine import WindowResult
 from crosswind.guidance.landing.spec import WindowLimits
 from crosswind.guidance.primitives import Line
@@ -49,13 +49,8 @@ class PredictConfig:
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "horizon_s", "persist_s", "rate_tau_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise GuidanceError(f"PredictConfig.{name} must be a finite number > 0, "
-                                    f"got {v!r}")
-        if not (math.isfinite(self.margin) and self.margin >= 0.0):
-            raise GuidanceError(f"PredictConfig.margin must be a finite number >= 0, "
-                                f"got {self.margin!r}")
+            require_at_least(f"PredictConfig.{name}", getattr(self, name), 0.0, strict=True)
+        require_at_least("PredictConfig.margin", self.margin, 0.0)
 
     def miss_limits(self, window: WindowLimits) -> WindowLimits:
         """The window widened by the margin: what a forecast must exceed to be a miss."""
