@@ -349,8 +349,9 @@ def _setpoints(
 ) -> tuple[ControllerState, Setpoints]:
     phase = cs.machine.phase
     p = config.pattern
-    leg = _followed_leg(config, cs, aircraft)
+    leg = cs.route[cs.leg_index]
     if phase in _FOLLOWED:
+        leg = _followed_leg(config, cs, aircraft)
         current = leg is cs.route[cs.leg_index]
         cmd, memory = follow(leg.primitive, aircraft, config.gains,
                              cs.helix_memory if current else None)
