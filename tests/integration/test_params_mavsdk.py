@@ -146,13 +146,18 @@ class Gcs:
         self.port = port
         self.mavsdk: Any = None
         self.prm: Any = None
+        self.log: list[str] = []  # MAVSDK's own log lines, kept out of pytest's output
 
     async def __aenter__(self) -> Any:
         from mavsdk import ComponentType
         from mavsdk.asyncio import Configuration, Mavsdk
         from mavsdk.asyncio.plugins.param import ParamAsync
 
-        mavsdk.log_subscribe(lambda level, message, file, line: True)  # quiet pytest output
+        def keep(level: Any, message: Any, file: Any, line: Any) -> bool:
+            self.log.append(str(message))
+            return True
+
+        mavsdk.log_subscribe(keep)
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         self.mavsdk = Mavsdk(cfg)
         await self.mavsdk.__aenter__()
@@ -200,18 +205,22 @@ def test_gcs_lists_reads_and_sets_crosswind_parameters_via_the_autopilot(rig: Ri
 def test_out_of_range_set_is_refused_and_the_old_value_stays(rig: Rig) -> None:
     from mavsdk.plugins.param import ParamError, ParamResult
 
-    async def run() -> tuple[Any, float, float]:
-        async with Gcs(rig.tcp_port) as prm:
+    async def run() -> tuple[Any, float, float, list[str]]:
+        gcs = Gcs(rig.tcp_port)
+        async with gcs as prm:
             with pytest.raises(ParamError) as refused:
                 await _guard(prm.set_param_float("CW_BANK_MAX", 99.0))  # range 5 .. 45 deg
             bank = await _guard(prm.get_param_float("CW_BANK_MAX"))
             with pytest.raises(ParamError):
                 await _guard(prm.set_param_float("CW_NO_SUCH", 1.0))
             timeout = await _guard(prm.get_param_float("CW_TLM_TIMEOUT"))
-            return refused.value.result, bank, timeout
+            return refused.value.result, bank, timeout, gcs.log
 
-    result, bank, timeout = asyncio.run(run())
+    result, bank, timeout, log = asyncio.run(run())
     assert result == ParamResult.VALUE_OUT_OF_RANGE  # from the server's PARAM_ERROR
+    # The refusal completed the set at once: no retransmitted PARAM_SET, whose late answer
+    # would fail the next get of the same name (params.ParamServer._report).
+    assert not [line for line in log if "sending again" in line], log
     assert (bank, timeout) == (20.0, 2.0)
     stored = ParamStore(rig.state_dir / "params.json").load()
     assert stored.get("CW_BANK_MAX", 20.0) == 20.0

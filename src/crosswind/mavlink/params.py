@@ -370,14 +370,12 @@ class ParamServer:
         else:
             problem = spec.check(value)
         if problem is not None:
-            await self._send_value(name)
-            await self._report(who, name, -1, problem, _OUT_OF_RANGE)
+            await self._report(who, name, -1, problem, _OUT_OF_RANGE, echo=True)
             return
         decision = self._decide(spec, old, value)
         if decision.outcome is ApplyOutcome.REFUSED:
-            await self._send_value(name)
             text = f"{name} refused: {decision.reason}"
-            await self._report(who, name, -1, text, _PERMISSION_DENIED)
+            await self._report(who, name, -1, text, _PERMISSION_DENIED, echo=True)
             return
         self.values[name] = float32(value)
         self._stored.add(name)
@@ -424,14 +422,23 @@ class ParamServer:
         )
 
     async def _report(
-        self, who: tuple[int, int], name: str, index: int, text: str, error: int
+        self, who: tuple[int, int], name: str, index: int, text: str, error: int,
+        echo: bool = False,
     ) -> None:
-        """PARAM_ERROR to the requester (if the dialect has it) and a STATUSTEXT for humans."""
+        """PARAM_ERROR to the requester (if the dialect has it), with ``echo`` the value still
+        in force as PARAM_VALUE, and a STATUSTEXT for humans.
+
+        The error goes before the echo: MAVSDK completes a set on PARAM_ERROR, but takes an
+        unchanged PARAM_VALUE that arrives first for a stale reply and sends the PARAM_SET
+        again; the answer to that retransmission then lands on the client's next request
+        for the same parameter (a get failing VALUE_OUT_OF_RANGE, seen in CI)."""
         _log.warning("parameter %s: %s", name or "?", text)
         param_error = getattr(dialect, "MAVLink_param_error_message", None)
         if param_error is not None:
             raw_id = name.encode("ascii", "replace")[:PARAM_ID_LEN]
             await self._link.send(param_error(who[0], who[1], raw_id, index, error))
+        if echo:
+            await self._send_value(name)
         await self._statustext(text if name in text else f"{name}: {text}")
 
     async def _statustext(self, text: str) -> None:

@@ -236,6 +236,20 @@ def test_rejections_also_send_param_error_to_the_requester() -> None:
     run(scenario)
 
 
+def test_a_refused_set_sends_param_error_before_the_old_value() -> None:
+    # MAVSDK retransmits a PARAM_SET whose first answer is an unchanged PARAM_VALUE; the
+    # error must come first so it completes the set (params.ParamServer._report).
+    async def scenario() -> None:
+        server, gcs, _ = await setup()
+        gcs.set("CW_WIN_LAT", 99.0)
+        await server.drain()
+        kinds = [m.get_type() for m in gcs.heard()]
+        assert kinds == ["PARAM_ERROR", "PARAM_VALUE", "STATUSTEXT"]
+        await server.close()
+
+    run(scenario)
+
+
 def test_apply_callback_can_refuse_or_defer() -> None:
     calls: list[tuple[str, float, float]] = []
 
