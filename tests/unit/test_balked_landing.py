@@ -63,8 +63,9 @@ def test_touchdown_wins_over_a_balk_and_other_phases_ignore_it() -> None:
         assert transition(state, MachineInputs(5.0, balk=WHY)) == (state, ())
 
 
-def _to_flare(ctrl: LandingController) -> AircraftState:
-    """Fly the reference states to the flare start (I) and return the last one."""
+def _to_flare(ctrl: LandingController, phase: P = P.FLARING) -> AircraftState:
+    """Fly the reference states to the flare start (I), or to ``phase``, and return the last
+    one."""
     from crosswind.guidance.landing.sample import sample_pattern
 
     st = None
@@ -76,14 +77,16 @@ def _to_flare(ctrl: LandingController) -> AircraftState:
                            (v * math.cos(q.course_rad), v * math.sin(q.course_rad), 0.0), v,
                            heading_rad=q.course_rad)
         ctrl.update(st)
-        if ctrl.phase is P.FLARING:
+        if ctrl.phase is phase:
             return st
-    raise AssertionError("the reference flight never reached the flare")
+    raise AssertionError(f"the reference flight never reached {phase}")
 
 
-def _controller(spec: LandingSpec, balk_deg: float) -> LandingController:
+def _controller(spec: LandingSpec, balk_deg: float, unstable_deg: float = 0.0
+                ) -> LandingController:
     return LandingController(spec, AircraftLimits(), PatternMode.LL,
-                             features=WindFeatures(balk_roll_rad=math.radians(balk_deg)))
+                             features=WindFeatures(balk_roll_rad=math.radians(balk_deg),
+                                                   unstable_roll_rad=math.radians(unstable_deg)))
 
 
 def test_rolled_in_the_flare_climbs_straight_ahead_to_a_height_then_turns(
@@ -132,10 +135,37 @@ def test_off_by_default_never_balks(spec: LandingSpec) -> None:
     assert WindFeatures().balk_roll_rad == 0.0
 
 
+@pytest.mark.parametrize("name", ["balk_roll_rad", "unstable_roll_rad"])
 @pytest.mark.parametrize("bad", [-1.0, math.nan, math.radians(45.0)])
-def test_a_bad_limit_is_refused_with_its_name(bad: float) -> None:
-    with pytest.raises(GuidanceError, match="balk_roll_rad"):
-        WindFeatures(balk_roll_rad=bad)
+def test_a_bad_limit_is_refused_with_its_name(name: str, bad: float) -> None:
+    with pytest.raises(GuidanceError, match=name):
+        WindFeatures(**{name: bad})
+
+
+def test_a_rolling_short_approach_goes_around_above_the_flare_height(spec: LandingSpec) -> None:
+    # CW_UNSTAB_ROLL: between G and the flare, above the flare height, where the 4 deg flare
+    # limit does not apply, a bank beyond 15 deg is an unstable approach.
+    ctrl = _controller(spec, 4.0, 15.0)
+    st = _to_flare(ctrl, P.SHORT_APPROACH)
+    h = st.altitude_m
+    assert h > ctrl.pattern.flare.start_altitude_m + 5.0
+    calm = ctrl.update(replace(st, time_s=st.time_s + 0.05, roll_rad=math.radians(12.0)))
+    assert ctrl.phase is P.SHORT_APPROACH and not calm.events  # 12 deg: beyond 4, within 15
+    out = ctrl.update(replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(-16.0)))
+    assert ctrl.phase is P.GO_AROUND
+    (ev,) = out.events
+    assert ev.kind is EventKind.BALKED_LANDING
+    assert f"roll -16.0 deg beyond 15.0 deg on the short approach at {h:.1f} m" in ev.reason
+    assert ctrl.state is not None and ctrl.state.route[0].name == "balk climb-out"
+
+
+def test_without_the_unstable_limit_the_short_approach_is_not_checked_above_the_flare(
+        spec: LandingSpec) -> None:
+    ctrl = _controller(spec, 4.0)
+    st = _to_flare(ctrl, P.SHORT_APPROACH)
+    out = ctrl.update(replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(30.0)))
+    assert ctrl.phase is P.SHORT_APPROACH and not out.events
+    assert WindFeatures().unstable_roll_rad == 0.0
 
 
 def test_closed_loop_a_gust_rolled_flare_goes_around_instead_of_striking_a_tip() -> None:
@@ -174,3 +204,33 @@ def test_a_wing_down_in_the_flare_balks_even_while_still_above_the_flare_height(
     out = ctrl.update(high)
     assert ctrl.phase is P.GO_AROUND
     assert [e.kind for e in out.events] == [EventKind.BALKED_LANDING]
+
+
+def test_closed_loop_a_growing_bank_oscillation_goes_around_before_it_reaches_the_runway(
+) -> None:
+    """Campaign run x7/ll/86 (7 m/s crosswind, turbulence) with the tuned set: on the short
+    approach the bank swings past 16 deg at 12 m and grows; the flare limit (CW_BALK_ROLL 4)
+    only balks at 2.6 m, already rolled 36 deg, and a tip strikes. With CW_UNSTAB_ROLL 15 the
+    same draw goes around from the short approach, well above the runway, and nothing
+    touches it."""
+    from crosswind.sim.campaign import CampaignSpec, build_scenario
+    from crosswind.sim.runner import run_scenario
+
+    tasks = CampaignSpec(modes=("ll",), crosswinds_mps=(7.0,), runs=87,
+                         duration_s=230.0).tasks()
+    (task,) = [t for t in tasks if t.key == "x7/ll/86"]
+    base, _ = build_scenario(task)
+    tuned = {"CW_VF_KLINE": 0.5, "CW_WIND_SRC": 1.0, "CW_FEAS_ENABLE": 1.0,
+             "CW_ALT_LEAD": 2.0, "CW_BALK_ROLL": 4.0}
+    before = run_scenario(replace(base, parameters={**base.parameters, **tuned}))
+    assert before.crash_reason is not None and "wing-tip strike" in before.crash_reason
+    after = run_scenario(replace(base, parameters={**base.parameters, **tuned,
+                                                   "CW_UNSTAB_ROLL": 15.0}))
+    assert after.crash_reason is None
+    (ev,) = [e for e in after.events if e.kind is EventKind.BALKED_LANDING]
+    assert "on the short approach" in ev.reason
+    t = after.series["t"]
+    at_balk = int((t >= ev.time_s).argmax())
+    assert after.series["truth_h"][at_balk] > 8.0
+    later = t > ev.time_s + 20.0
+    assert later.any() and after.series["truth_h"][later].min() > 10.0  # climbed away

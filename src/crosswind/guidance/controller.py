@@ -267,19 +267,24 @@ def _inputs(
 
 
 def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState) -> str | None:
-    """Why the landing must be balked now (WindFeatures.balk_roll_rad), or None."""
-    limit = config.features.balk_roll_rad
-    if not limit or aircraft.on_ground or cs.machine.phase not in BALKABLE_PHASES:
+    """Why the landing must be balked now (WindFeatures.balk_roll_rad, unstable_roll_rad), or
+    None."""
+    f = config.features
+    if aircraft.on_ground or cs.machine.phase not in BALKABLE_PHASES:
         return None
     h = aircraft.altitude_m
     # In the flare at any height (it starts at I along the track, and an aircraft still high
-    # there is no safer with a wing down); before it, below the flare height.
+    # there is no safer with a wing down); before it, below the flare height. Above that
+    # height on the short approach the (wider) unstable-approach limit applies.
     flaring = cs.machine.phase is LandingPhase.FLARING
-    if (not flaring and h > config.pattern.flare.start_altitude_m) or (
-            abs(aircraft.roll_rad) <= limit):
+    if flaring or h <= config.pattern.flare.start_altitude_m:
+        limit, where = f.balk_roll_rad, ""
+    else:
+        limit, where = f.unstable_roll_rad, " on the short approach"
+    if not limit or abs(aircraft.roll_rad) <= limit:
         return None
     return (f"roll {math.degrees(aircraft.roll_rad):+.1f} deg beyond "
-            f"{math.degrees(limit):.1f} deg at {h:.1f} m")
+            f"{math.degrees(limit):.1f} deg{where} at {h:.1f} m")
 
 
 def step(

@@ -32,6 +32,10 @@ class WindFeatures:
         loop), so a lead that stops at the tangent point carries the turn past the line.
         altitude_lead_s: command the height the line or helix has this many seconds of ground
         speed ahead (the autopilot's height loop lags a descending target); 0 is off.
+        unstable_roll_rad: unstable approach, go around (as a balked landing) when the roll
+        exceeds this on the short approach above the flare height, between G and the flare:
+        in strong crosswind and turbulence the slow roll loop can start a growing bank
+        oscillation there, which balk_roll_rad only catches metres above the runway; 0 is off.
     """
 
     wind_radius: bool = False
@@ -47,16 +51,18 @@ class WindFeatures:
     balk_roll_rad: float = 0.0
     rollout_s: float = 2.0
     altitude_lead_s: float = 0.0
+    unstable_roll_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
-        r = self.balk_roll_rad
-        if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
-            raise GuidanceError(f"WindFeatures.balk_roll_rad must be within [0, 45 deg), got "
-                                f"{r!r}")
+        for name in ("balk_roll_rad", "unstable_roll_rad"):
+            r = getattr(self, name)
+            if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
+                raise GuidanceError(f"WindFeatures.{name} must be within [0, 45 deg), got "
+                                    f"{r!r}")
 
     @property
     def predict_config(self) -> PredictConfig:
