@@ -4,7 +4,7 @@
 # landing airspeed 13 m/s, 165 s. `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo
 # (`crosswind demo`) flies the same file over MAVLink.
 name: demo-ll-3ms-wind-features
-description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing"
+description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around"
 landing: ../landing/paper_table6.yaml   # paths are relative to this file
 aircraft: ../aircraft.yaml
 plant: ../sitl                          # crosswind_sitl configuration directory
@@ -30,6 +30,7 @@ parameters:                             # beyond the paper: the tuned set (docs/
   CW_FEAS_ENABLE: 1                     # bearing feasibility (acts only when wind >= airspeed)
   CW_ALT_LEAD: 2                        # glide height command 2 s ahead (the height loop's lag)
   CW_BALK_ROLL: 4                       # balked landing beyond 4 deg of roll near the runway
+  CW_UNSTAB_ROLL: 15                    # unstable approach: beyond 15 deg after G, above the flare
   # Off on purpose: CW_FF_ENABLE and CW_WIND_PLACE add nothing on top of the line gain in the
   # campaigns (7 m/s L-L 43 -> 35 of 60 with them); CW_WIND_RMIN shrinks the L-L radius from
   # 124 to 72 m and this very run then misses G laterally.
