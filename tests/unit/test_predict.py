@@ -7,6 +7,7 @@ import math
 import pytest
 from kinematic import KinematicParams, PointMass, fly
 
+from crosswind.guidance.features import WindFeatures
 from crosswind.guidance.follow import VFGains, follow_line
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.machine import (
@@ -130,6 +131,9 @@ def test_no_forecast_past_g_or_when_not_moving_towards_it() -> None:
         PredictConfig(persist_s=0.0)
     with pytest.raises(GuidanceError, match=r"PredictConfig\.margin must be .* >= 0, got -0.1"):
         PredictConfig(margin=-0.1)
+    # The controller's copy is refused when it is built, not at the first forecast on final.
+    with pytest.raises(GuidanceError, match=r"WindFeatures\.predict_margin must be .* >= 0"):
+        WindFeatures(predict_margin=-0.1)
 
 
 # --- the machine input -------------------------------------------------------------------------

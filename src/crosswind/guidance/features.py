@@ -56,7 +56,8 @@ class WindFeatures:
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
-        for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s"):
+        for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
+                     "predict_margin"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name in ("balk_roll_rad", "unstable_roll_rad"):
             r = getattr(self, name)
