@@ -11,6 +11,8 @@ import yaml
 
 from crosswind.guidance.controller import WindFeatures, make_config
 from crosswind.guidance.follow import VFGains
+from crosswind.guidance.geometry import GuidanceError
+from crosswind.guidance.landing.pattern import PatternMode
 from crosswind.guidance.landing.placement import (
     MAX_EXTENSION_M,
     crosswind_right_mps,
@@ -19,6 +21,7 @@ from crosswind.guidance.landing.placement import (
     mirror_spec,
     pattern_side,
     settling_distance_m,
+    shallow_final,
     side_for_wind,
 )
 from crosswind.guidance.landing.spec import (
@@ -27,6 +30,7 @@ from crosswind.guidance.landing.spec import (
     spec_from_mapping,
     spec_from_runway,
 )
+from crosswind.guidance.primitives import Helix, Line
 from crosswind.guidance.wind import WindEstimate, WindSource
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -129,3 +133,63 @@ def test_place_for_wind_mirrors_and_lengthens_when_needed(spec: LandingSpec) -> 
                                                               feedforward=True),
                           wind=wind(0.0, -7.0))
     assert with_ff.pattern.spec.wp("E").position_ned == mirror_spec(spec).wp("E").position_ned
+
+
+def glide_deg(spec: LandingSpec, a: str, b: str) -> float:
+    """Descent angle from waypoint a to b (deg)."""
+    drop = spec.wp(a).altitude_m - spec.wp(b).altitude_m
+    return math.degrees(math.atan2(drop, spec.distance_m(a, b)))
+
+
+def test_shallow_final_moves_f_then_e_and_d_back_to_the_limit(spec: LandingSpec) -> None:
+    # Table 6: E-F 20 m over 150 m (7.6 deg), F-G 15 m over 130 m (6.6 deg). At 4 deg F moves
+    # to 15 / tan 4 = 214.5 m before G and E a further 20 / tan 4 = 286.0 m back.
+    s = shallow_final(spec, math.radians(4.0))
+    g_n = spec.wp("G").position_ned[0]
+    assert s.wp("F").position_ned[0] == pytest.approx(g_n - 15.0 / math.tan(math.radians(4.0)))
+    assert s.wp("E").position_ned[0] == pytest.approx(
+        g_n - 35.0 / math.tan(math.radians(4.0)))
+    assert (glide_deg(s, "E", "F"), glide_deg(s, "F", "G")) == pytest.approx((4.0, 4.0))
+    # D moves with E (the base leg keeps its shape); heights, G and the rest stay.
+    d_shift = s.wp("D").position_ned[0] - spec.wp("D").position_ned[0]
+    assert d_shift == pytest.approx(s.wp("E").position_ned[0] - spec.wp("E").position_ned[0])
+    assert s.wp("D").position_ned[1:] == spec.wp("D").position_ned[1:]
+    for name in "ABCGHIJ":
+        assert s.wp(name) == spec.wp(name)
+    for name in "DEF":
+        assert s.wp(name).altitude_m == spec.wp(name).altitude_m
+
+
+def test_shallow_final_moves_only_the_legs_that_are_too_steep(spec: LandingSpec) -> None:
+    assert shallow_final(spec, math.radians(8.0)) is spec  # both legs already shallower
+    s = shallow_final(spec, math.radians(7.0))  # F-G (6.6 deg) stays, E-F (7.6 deg) moves
+    assert s.wp("F") == spec.wp("F")
+    assert glide_deg(s, "E", "F") == pytest.approx(7.0)
+
+
+@pytest.mark.parametrize("bad_deg", [0.0, -2.0, 30.0, float("nan")])
+def test_shallow_final_refuses_a_limit_outside_0_30_deg(spec: LandingSpec, bad_deg: float) -> None:
+    with pytest.raises(GuidanceError, match="max_glide"):
+        shallow_final(spec, math.radians(bad_deg))
+    with pytest.raises(GuidanceError, match="max_final_glide_rad"):
+        WindFeatures(max_final_glide_rad=math.radians(bad_deg) if bad_deg else -0.1)
+
+
+@pytest.mark.parametrize("mode", [PatternMode.STRAIGHT, PatternMode.HELIX, PatternMode.LL])
+def test_glide_limit_plans_no_leg_to_g_steeper_than_it(spec: LandingSpec,
+                                                      mode: PatternMode) -> None:
+    limit = math.radians(4.0)
+    cfg = make_config(spec, LIMITS, mode, features=WindFeatures(max_final_glide_rad=limit))
+    p = cfg.pattern
+    assert p.spec.wp("E").position_ned[0] < spec.wp("E").position_ned[0]
+    steepest = 0.0
+    for leg in p.legs[:p.gate_index + 1]:
+        prim = leg.primitive
+        if isinstance(prim, Line):
+            qn, qe, qd = prim.direction
+            steepest = max(steepest, math.atan2(qd, math.hypot(qn, qe)))
+        elif isinstance(prim, Helix):
+            steepest = max(steepest, -prim.path_angle_rad, prim.path_angle_rad)
+    assert steepest <= limit + 1e-9
+    paper = make_config(spec, LIMITS, mode).pattern
+    assert paper.legs[paper.gate_index].primitive != p.legs[p.gate_index].primitive

@@ -67,3 +67,14 @@ def test_field_condition_a_wing_going_down_high_in_the_flare_goes_around_not_int
     assert balks
     after = flown.series["t"] > balks[0].time_s + 20.0
     assert flown.series["truth_h"][after].min() > 10.0
+
+
+def test_a_final_no_steeper_than_4_deg_arrives_at_g_at_the_approach_speed() -> None:
+    # x7/ll/24: on the paper's 6.6-7.6 deg final the idle glide cannot hold 11 m/s and the
+    # tuned set reaches G 4.4 m/s fast (airspeed miss; lateral and height in the window).
+    # With F, E and D moved back to a 4 deg final it arrives within 1.5 m/s and passes.
+    s = _draw("x7/ll/24", duration_s=230.0)
+    steep = build_report(_fly(s, **TUNED)).windows[0]
+    shallow = build_report(_fly(s, **TUNED, CW_GLIDE_MAX=4.0)).windows[0]
+    assert not steep.passed and steep.estimate.airspeed_mps > 3.0
+    assert shallow.passed and abs(shallow.estimate.airspeed_mps) < 1.5

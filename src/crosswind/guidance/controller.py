@@ -34,7 +34,12 @@ from crosswind.guidance.landing.pattern import (
     PatternMode,
     build_pattern,
 )
-from crosswind.guidance.landing.placement import extend_final, final_shortfall_m, place_side
+from crosswind.guidance.landing.placement import (
+    extend_final,
+    final_shortfall_m,
+    place_side,
+    shallow_final,
+)
 from crosswind.guidance.landing.predict import PredictorState, forecast_window
 from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.legs import Leg, leg_armed, leg_complete
@@ -131,6 +136,9 @@ def make_config(
     f = features or WindFeatures()
     g = gains or VFGains()
     w = usable(wind)
+    if f.max_final_glide_rad > 0.0:
+        spec = _shallow(spec, limits, pattern_mode, radius_m, acceptance_radius_m,
+                        f.max_final_glide_rad)
     if f.place_for_wind:
         spec = place_side(spec, w)
     plan_limits = limits
@@ -143,6 +151,22 @@ def make_config(
         pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
                             g, f, w)
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad, features=f)
+
+
+def _shallow(
+    spec: LandingSpec, limits: AircraftLimits, mode: PatternMode, radius_m: float | None,
+    acceptance_radius_m: float, max_glide_rad: float,
+) -> LandingSpec:
+    """``spec`` with the final no steeper than ``max_glide_rad`` (placement.py); ``spec``
+    itself when the moved pattern cannot be built (its radius rules fail)."""
+    try:
+        shallow = shallow_final(spec, max_glide_rad)
+        if shallow is not spec:
+            build_pattern(shallow, limits, mode, radius_m,
+                          acceptance_radius_m=acceptance_radius_m)
+    except GuidanceError:
+        return spec
+    return shallow
 
 
 def _extended(

@@ -36,6 +36,9 @@ class WindFeatures:
         exceeds this on the short approach above the flare height, between G and the flare:
         in strong crosswind and turbulence the slow roll loop can start a growing bank
         oscillation there, which balk_roll_rad only catches metres above the runway; 0 is off.
+        max_final_glide_rad: move F, E and D back until neither E-F nor F-G is steeper than
+        this (landing/placement.py shallow_final): a final steeper than the idle glide keeps
+        the throttle, and with it the differential thrust, at idle; 0 is off.
     """
 
     wind_radius: bool = False
@@ -52,6 +55,7 @@ class WindFeatures:
     rollout_s: float = 2.0
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
+    max_final_glide_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -59,11 +63,12 @@ class WindFeatures:
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
                      "predict_margin"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
-        for name in ("balk_roll_rad", "unstable_roll_rad"):
+        for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
+                              ("max_final_glide_rad", 30.0)):
             r = getattr(self, name)
-            if not (math.isfinite(r) and 0.0 <= r < math.radians(45.0)):
-                raise GuidanceError(f"WindFeatures.{name} must be within [0, 45 deg), got "
-                                    f"{r!r}")
+            if not (math.isfinite(r) and 0.0 <= r < math.radians(top_deg)):
+                raise GuidanceError(f"WindFeatures.{name} must be within [0, {top_deg:g} deg), "
+                                    f"got {r!r}")
 
     @property
     def predict_config(self) -> PredictConfig:

@@ -11,9 +11,9 @@ read when a landing pattern is planned, so during a landing they are stored and 
 the next pattern, never mid-approach. LIVE parameters take effect at once.
 
 The wind-aware features beyond the paper (CW_WIND_SRC, CW_WIND_RMIN, CW_FF_*, CW_FEAS_*,
-CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_ROLL, CW_UNSTAB_ROLL) are
-switches, all OFF by default until a campaign shows they help; with them off the guidance is
-the paper's.
+CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_ROLL, CW_UNSTAB_ROLL,
+CW_GLIDE_MAX) are switches, all OFF by default until a campaign shows they help; with them off
+the guidance is the paper's.
 """
 
 from __future__ import annotations
@@ -134,6 +134,9 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_UNSTAB_ROLL", math.degrees(f.unstable_roll_rad), 0, 40, "deg", "unstable "
            "approach: between G and the flare, above its height, go around straight ahead when "
            "|roll| exceeds this (0 off)"),
+        _p("CW_GLIDE_MAX", math.degrees(f.max_final_glide_rad), 0, 15, "deg", "steepest "
+           "glide of the final E-F-G: F, E and D move back along it until no leg is steeper "
+           "(0 off)"),
     ]
 
 
@@ -212,6 +215,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         unstable_roll_rad=math.radians(values.get("CW_UNSTAB_ROLL", 0.0)),
+        max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
         altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
     )

@@ -17,6 +17,16 @@ distance the line loop needs to bring it to half the lateral window from the slo
 linearised dynamics (predict.py) at the along-track ground speed of the final. When the final
 from the end of the turn (F', or E for the straight pattern) to G is shorter, D and E move
 back along the runway by the shortfall.
+
+Glide (``shallow_final``). The aircraft has no flaps or spoilers: on a final steeper than the
+glide it makes at idle it cannot hold the approach speed, and with the throttle at idle the
+differential thrust it steers with is small (thrust goes as the throttle squared, and the
+motor on the inside of a correction clips at zero). The paper's Table 6 final is 7.6 deg E-F
+and 6.6 deg F-G; the bundled SITL aircraft glides at ~3 deg at idle (TECS_SINK_MIN 0.6 m/s
+at 13 m/s).
+``shallow_final`` keeps G (the window) and every height, and moves F back from G, then E
+(with D, so the base leg keeps its shape) back from F, until neither leg is steeper than the
+limit (7 m/s crosswind, 60 draws each: airspeed bias at G +1.5 -> +0.5 m/s at 4 deg).
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ from dataclasses import replace
 
 from crosswind.guidance.feedforward import steady_orbit_offset
 from crosswind.guidance.follow import VFGains
+from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.spec import LandingSpec, Waypoint
 from crosswind.guidance.wind import WindEstimate, usable
 
@@ -130,6 +141,46 @@ def final_shortfall_m(
     return max(0.0, need - have)
 
 
+def _moved(w: Waypoint, dn: float, de: float) -> Waypoint:
+    p = w.position_ned
+    return replace(w, position_ned=(p[0] + dn, p[1] + de, p[2]))
+
+
+def _back_from(anchor: Waypoint, w: Waypoint, tan_glide: float) -> tuple[float, float]:
+    """The horizontal shift that puts ``w`` on its bearing from ``anchor`` just far enough
+    for the descent from ``w`` to ``anchor`` to be no steeper than atan(tan_glide)."""
+    dn = w.position_ned[0] - anchor.position_ned[0]
+    de = w.position_ned[1] - anchor.position_ned[1]
+    d = math.hypot(dn, de)
+    need = (w.altitude_m - anchor.altitude_m) / tan_glide
+    if d <= 0.0 or need <= d:
+        return (0.0, 0.0)
+    k = need / d - 1.0
+    return (dn * k, de * k)
+
+
+def shallow_final(spec: LandingSpec, max_glide_rad: float) -> LandingSpec:
+    """``spec`` with F, then E and D, moved back so that neither E-F nor F-G descends more
+    steeply than ``max_glide_rad`` (module docstring); ``spec`` itself when both already
+    are. G, the short approach after it and every height stay where they are."""
+    if not 0.0 < max_glide_rad < math.radians(30.0):
+        raise GuidanceError(f"max_glide: must be within (0, 30) deg, got "
+                            f"{math.degrees(max_glide_rad)!r} deg")
+    t = math.tan(max_glide_rad)
+    wp = {w.name: w for w in spec.waypoints}
+    f_shift = _back_from(wp["G"], wp["F"], t)
+    f_new = _moved(wp["F"], *f_shift)
+    # E first follows F, then moves back from it for its own leg.
+    e_follow = _moved(wp["E"], *f_shift)
+    e_extra = _back_from(f_new, e_follow, t)
+    e_shift = (f_shift[0] + e_extra[0], f_shift[1] + e_extra[1])
+    if f_shift == (0.0, 0.0) and e_shift == (0.0, 0.0):
+        return spec
+    shift = {"F": f_shift, "E": e_shift, "D": e_shift}
+    return replace(spec, waypoints=tuple(_moved(w, *shift[w.name]) if w.name in shift else w
+                                         for w in spec.waypoints))
+
+
 def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
     """D and E moved back along the runway by ``extra_m`` (capped at MAX_EXTENSION_M)."""
     d = min(max(extra_m, 0.0), MAX_EXTENSION_M)
@@ -137,14 +188,8 @@ def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
         return spec
     h = spec.runway.heading_rad
     dn, de = -d * math.cos(h), -d * math.sin(h)
-
-    def moved(w: Waypoint) -> Waypoint:
-        if w.name not in ("D", "E"):
-            return w
-        p = w.position_ned
-        return replace(w, position_ned=(p[0] + dn, p[1] + de, p[2]))
-
-    return replace(spec, waypoints=tuple(moved(w) for w in spec.waypoints))
+    return replace(spec, waypoints=tuple(_moved(w, dn, de) if w.name in ("D", "E") else w
+                                         for w in spec.waypoints))
 
 
 __all__ = [
@@ -155,5 +200,6 @@ __all__ = [
     "pattern_side",
     "place_side",
     "settling_distance_m",
+    "shallow_final",
     "side_for_wind",
 ]
