@@ -23,10 +23,10 @@ glide it makes at idle it cannot hold the approach speed, and with the throttle 
 differential thrust it steers with is small (thrust goes as the throttle squared, and the
 motor on the inside of a correction clips at zero). The paper's Table 6 final is 7.6 deg E-F
 and 6.6 deg F-G; the bundled SITL aircraft glides at ~3 deg at idle (TECS_SINK_MIN 0.6 m/s
-at 13 m/s).
-``shallow_final`` keeps G (the window) and every height, and moves F back from G, then E
-(with D, so the base leg keeps its shape) back from F, until neither leg is steeper than the
-limit (7 m/s crosswind, 60 draws each: airspeed bias at G +1.5 -> +0.5 m/s at 4 deg).
+at 13 m/s). ``shallow_final`` keeps G (the window) and every height, and moves F back from G,
+then E (with D, so the base leg keeps its shape) back from F, until neither leg is steeper
+than the limit (7 m/s crosswind, 60 draws per mode: airspeed bias at G +1.5 -> +0.5 m/s at
+4 deg; docs/campaigns.md "Fourth round").
 """
 
 from __future__ import annotations
