@@ -1,8 +1,11 @@
 """Before/after table of two sets of campaign results on the same draws (issue #7), as
 markdown. Usage: python scripts/compare_campaigns.py --before DIR [DIR...] --after DIR [DIR...]
+[--runs N]
 
 Cells are matched by (field, crosswind, mode); only cells present on both sides are shown.
-Each rate is "before -> after" in percent of the cell's runs.
+Each rate is "before -> after" in percent of the cell's runs. ``--runs N`` keeps only each
+cell's first N draws (index < N) on both sides, so a short screening compares with a full
+campaign on the same draws.
 """
 
 from __future__ import annotations
@@ -15,8 +18,9 @@ from crosswind.sim.campaign import read_results
 from crosswind.sim.campaign_summary import Cell, summarise
 
 
-def _cells(dirs: list[str]) -> dict[tuple[bool, float, str], Cell]:
-    records = [r for d in dirs for r in read_results(pathlib.Path(d) / "results.jsonl")]
+def _cells(dirs: list[str], runs: int | None = None) -> dict[tuple[bool, float, str], Cell]:
+    records = [r for d in dirs for r in read_results(pathlib.Path(d) / "results.jsonl")
+               if runs is None or r["index"] < runs]
     return {(c.field, c.crosswind_mps, c.mode): c for c in summarise(records)}
 
 
@@ -38,8 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", nargs="+", required=True, metavar="DIR")
     parser.add_argument("--after", nargs="+", required=True, metavar="DIR")
+    parser.add_argument("--runs", type=int, metavar="N",
+                        help="only each cell's first N draws on both sides")
     args = parser.parse_args(argv)
-    print(table(_cells(args.before), _cells(args.after)), end="")
+    if args.runs is not None and args.runs < 1:
+        parser.error(f"--runs: must be >= 1, got {args.runs}")
+    print(table(_cells(args.before, args.runs), _cells(args.after, args.runs)), end="")
     return 0
 
 
