@@ -14,7 +14,9 @@ from crosswind.guidance.follow import VFGains
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.pattern import PatternMode
 from crosswind.guidance.landing.placement import (
+    CRAB_WAYPOINTS,
     MAX_EXTENSION_M,
+    crab_speeds,
     crosswind_right_mps,
     extend_final,
     final_shortfall_m,
@@ -193,3 +195,36 @@ def test_glide_limit_plans_no_leg_to_g_steeper_than_it(spec: LandingSpec,
     assert steepest <= limit + 1e-9
     paper = make_config(spec, LIMITS, mode).pattern
     assert paper.legs[paper.gate_index].primitive != p.legs[p.gate_index].primitive
+
+
+def test_crab_speeds_raise_e_f_g_to_the_crosswind_over_sin_max_crab(spec: LandingSpec) -> None:
+    # 8 m/s from the west across a north runway, 40 deg: 8 / sin 40 = 12.45 m/s; E and F fly
+    # 12, G 11 in Table 6, so all three rise; the airspeed limit caps the floor.
+    s = crab_speeds(spec, wind(0.0, 8.0), math.radians(40.0), 18.0)
+    for name in CRAB_WAYPOINTS:
+        assert s.wp(name).airspeed_mps == pytest.approx(8.0 / math.sin(math.radians(40.0)))
+    for name in "ABCDHIJ":
+        assert s.wp(name) == spec.wp(name)
+    assert s.wp("G").position_ned == spec.wp("G").position_ned
+    capped = crab_speeds(spec, wind(0.0, -8.0), math.radians(20.0), 15.0)
+    assert [capped.wp(n).airspeed_mps for n in CRAB_WAYPOINTS] == [15.0, 15.0, 15.0]
+
+
+def test_crab_speeds_leave_the_pattern_alone_in_light_or_unknown_wind(spec: LandingSpec) -> None:
+    limit = math.radians(40.0)
+    assert crab_speeds(spec, wind(0.0, 5.0), limit, 18.0) is spec  # 7.8 m/s < 11 at G
+    assert crab_speeds(spec, wind(12.0, 0.0), limit, 18.0) is spec  # a headwind: no crab
+    assert crab_speeds(spec, wind(0.0, 8.0, valid=False), limit, 18.0) is spec
+    assert crab_speeds(spec, None, limit, 18.0) is spec
+    with pytest.raises(GuidanceError, match="max_crab"):
+        crab_speeds(spec, wind(0.0, 8.0), 0.0, 18.0)
+
+
+def test_the_crab_limit_reaches_the_plan_and_the_window_reference(spec: LandingSpec) -> None:
+    f = WindFeatures(max_crab_rad=math.radians(40.0))
+    cfg = make_config(spec, LIMITS, PatternMode.LL, features=f, wind=wind(0.0, 8.0))
+    g = cfg.pattern.legs[cfg.pattern.gate_index].primitive
+    assert g.airspeed_mps == pytest.approx(8.0 / math.sin(math.radians(40.0)))
+    assert cfg.pattern.spec.wp("G").airspeed_mps == pytest.approx(g.airspeed_mps)
+    calm = make_config(spec, LIMITS, PatternMode.LL, features=f, wind=wind(0.0, 2.0))
+    assert calm.pattern == make_config(spec, LIMITS, PatternMode.LL).pattern

@@ -35,6 +35,7 @@ from crosswind.guidance.landing.pattern import (
     build_pattern,
 )
 from crosswind.guidance.landing.placement import (
+    crab_speeds,
     extend_final,
     final_shortfall_m,
     place_side,
@@ -139,6 +140,8 @@ def make_config(
     if f.max_final_glide_rad > 0.0:
         spec = _shallow(spec, limits, pattern_mode, radius_m, acceptance_radius_m,
                         f.max_final_glide_rad)
+    if f.max_crab_rad > 0.0:
+        spec = crab_speeds(spec, w, f.max_crab_rad, limits.airspeed_max_mps)
     if f.place_for_wind:
         spec = place_side(spec, w)
     plan_limits = limits

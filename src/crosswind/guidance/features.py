@@ -39,6 +39,9 @@ class WindFeatures:
         max_final_glide_rad: move F, E and D back until neither E-F nor F-G is steeper than
         this (landing/placement.py shallow_final): a final steeper than the idle glide keeps
         the throttle, and with it the differential thrust, at idle; 0 is off.
+        max_crab_rad: raise the approach airspeeds of E, F and G at planning time so that the
+        valid wind's crosswind needs no more crab than this (landing/placement.py
+        crab_speeds); 0 is off.
     """
 
     wind_radius: bool = False
@@ -56,6 +59,7 @@ class WindFeatures:
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
     max_final_glide_rad: float = 0.0
+    max_crab_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -64,7 +68,7 @@ class WindFeatures:
                      "predict_margin"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
-                              ("max_final_glide_rad", 30.0)):
+                              ("max_final_glide_rad", 30.0), ("max_crab_rad", 90.0)):
             r = getattr(self, name)
             if not (math.isfinite(r) and 0.0 <= r < math.radians(top_deg)):
                 raise GuidanceError(f"WindFeatures.{name} must be within [0, {top_deg:g} deg), "

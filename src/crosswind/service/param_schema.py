@@ -12,8 +12,8 @@ the next pattern, never mid-approach. LIVE parameters take effect at once.
 
 The wind-aware features beyond the paper (CW_WIND_SRC, CW_WIND_RMIN, CW_FF_*, CW_FEAS_*,
 CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_ROLL, CW_UNSTAB_ROLL,
-CW_GLIDE_MAX) are switches, all OFF by default until a campaign shows they help; with them off
-the guidance is the paper's.
+CW_GLIDE_MAX, CW_CRAB_MAX) are switches, all OFF by default until a campaign shows they help;
+with them off the guidance is the paper's.
 """
 
 from __future__ import annotations
@@ -137,6 +137,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_GLIDE_MAX", math.degrees(f.max_final_glide_rad), 0, 15, "deg", "steepest "
            "glide of the final E-F-G: F, E and D move back along it until no leg is steeper "
            "(0 off)"),
+        _p("CW_CRAB_MAX", math.degrees(f.max_crab_rad), 0, 80, "deg", "approach airspeeds "
+           "of E, F, G raised so the planning-time crosswind needs no more crab (0 off)"),
     ]
 
 
@@ -216,6 +218,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         unstable_roll_rad=math.radians(values.get("CW_UNSTAB_ROLL", 0.0)),
         max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
+        max_crab_rad=math.radians(values.get("CW_CRAB_MAX", 0.0)),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
         altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
     )

@@ -27,6 +27,14 @@ at 13 m/s). ``shallow_final`` keeps G (the window) and every height, and moves F
 then E (with D, so the base leg keeps its shape) back from F, until neither leg is steeper
 than the limit (7 m/s crosswind, 60 draws per mode: airspeed bias at G +1.5 -> +0.5 m/s at
 4 deg; docs/campaigns.md "Fourth round").
+
+Crab (``crab_speeds``). Course over ground is what the autopilot holds; once the crosswind
+nears the airspeed the crab angle nears 90 deg, the along-track ground speed nears zero and a
+gust swings the course over ground by tens of degrees, so the course loop turns the aircraft
+into the wind and off the final (8 m/s crosswind at 11 m/s: the crab is 47 deg). The approach
+airspeeds of E, F and G are raised, at planning time and from the valid wind estimate, to at
+least crosswind / sin(max crab), within the airspeed limit; the window at G then checks the
+raised airspeed.
 """
 
 from __future__ import annotations
@@ -181,6 +189,30 @@ def shallow_final(spec: LandingSpec, max_glide_rad: float) -> LandingSpec:
                                          for w in spec.waypoints))
 
 
+CRAB_WAYPOINTS = ("E", "F", "G")
+"""The waypoints whose airspeed ``crab_speeds`` may raise: the final up to the window (after G
+the flare's deceleration to the touchdown airspeed is the pattern's)."""
+
+
+def crab_speeds(spec: LandingSpec, wind: WindEstimate | None, max_crab_rad: float,
+                airspeed_max_mps: float) -> LandingSpec:
+    """``spec`` with the airspeeds of CRAB_WAYPOINTS raised to crosswind / sin(max_crab_rad),
+    at most ``airspeed_max_mps`` (module docstring); ``spec`` itself when none is raised or
+    the wind is invalid."""
+    if not 0.0 < max_crab_rad < math.radians(90.0):
+        raise GuidanceError(f"max_crab: must be within (0, 90) deg, got "
+                            f"{math.degrees(max_crab_rad)!r} deg")
+    w = usable(wind)
+    if w is None:
+        return spec
+    floor = min(abs(crosswind_right_mps(spec, w)) / math.sin(max_crab_rad), airspeed_max_mps)
+    if all(spec.wp(n).airspeed_mps >= floor for n in CRAB_WAYPOINTS):
+        return spec
+    return replace(spec, waypoints=tuple(
+        replace(w_, airspeed_mps=max(w_.airspeed_mps, floor)) if w_.name in CRAB_WAYPOINTS
+        else w_ for w_ in spec.waypoints))
+
+
 def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
     """D and E moved back along the runway by ``extra_m`` (capped at MAX_EXTENSION_M)."""
     d = min(max(extra_m, 0.0), MAX_EXTENSION_M)
@@ -193,6 +225,7 @@ def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
 
 
 __all__ = [
+    "crab_speeds",
     "crosswind_right_mps",
     "extend_final",
     "final_shortfall_m",
