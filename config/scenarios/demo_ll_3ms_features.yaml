@@ -5,7 +5,7 @@
 # 165 s). `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo (`crosswind demo`) flies
 # the same file over MAVLink.
 name: demo-ll-3ms-wind-features
-description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, 4 deg final"
+description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, 4 deg final, crab limit"
 landing: ../landing/paper_table6.yaml   # paths are relative to this file
 aircraft: ../aircraft.yaml
 plant: ../sitl                          # crosswind_sitl configuration directory
@@ -34,6 +34,8 @@ parameters:                             # beyond the paper: the tuned set (docs/
   CW_UNSTAB_ROLL: 15                    # unstable approach: beyond 15 deg after G, above the flare
   CW_GLIDE_MAX: 4                       # final no steeper than 4 deg (F, E, D moved back): the
                                         # aircraft holds its approach speed and some throttle
+  CW_CRAB_MAX: 40                       # approach airspeeds raised so the crosswind needs no
+                                        # more than 40 deg of crab (none at this 3 m/s)
   # Off on purpose: CW_FF_ENABLE and CW_WIND_PLACE add nothing on top of the line gain in the
   # campaigns (7 m/s L-L 43 -> 35 of 60 with them); CW_WIND_RMIN shrinks the L-L radius from
   # 124 to 72 m and this very run then misses G laterally.

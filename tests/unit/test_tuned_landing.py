@@ -78,3 +78,16 @@ def test_a_final_no_steeper_than_4_deg_arrives_at_g_at_the_approach_speed() -> N
     shallow = build_report(_fly(s, **TUNED, CW_GLIDE_MAX=4.0)).windows[0]
     assert not steep.passed and steep.estimate.airspeed_mps > 3.0
     assert shallow.passed and abs(shallow.estimate.airspeed_mps) < 1.5
+
+
+def test_in_8_ms_of_crosswind_a_crab_limit_keeps_the_slower_final_on_its_track() -> None:
+    # x8/ll/12 on the 4 deg final at the planned 11-12 m/s: a 47 deg crab, little along-track
+    # ground speed, and a gust swings the course over ground until the course loop turns the
+    # aircraft into the wind and off the final (hundreds of metres from G). CW_CRAB_MAX 40
+    # plans E, F, G at 8 / sin 40 = 12.4 m/s and the draw meets the window.
+    s = _draw("x8/ll/12", duration_s=300.0)
+    glide = {**TUNED, "CW_GLIDE_MAX": 4.0}
+    blown = build_report(_fly(s, **glide)).windows[0]
+    held = build_report(_fly(s, **glide, CW_CRAB_MAX=40.0)).windows[0]
+    assert abs(blown.estimate.lateral_m) > 50.0
+    assert held.passed and abs(held.estimate.lateral_m) < 6.0
