@@ -1,7 +1,8 @@
 """Issue #7 over MAVLink: the demo scenario with the tuned beyond-the-paper set
 (config/scenarios/demo_ll_3ms_features.yaml: line gain 0.5, altitude lead, bearing
-feasibility, balked landing, unstable-approach go-around, 4 deg final, crab limit) flown by the daemon against the plant processes meets the window
-at G closer to the centre line than the paper's guidance does on the same scenario."""
+feasibility, balked landing, unstable-approach go-around, 4 deg final, crab limit) flown by the
+daemon against the plant processes meets the window at G closer to the centre line than the
+paper's guidance does on the same scenario."""
 
 from __future__ import annotations
 
