@@ -209,8 +209,8 @@ def crab_speeds(spec: LandingSpec, wind: WindEstimate | None, max_crab_rad: floa
     if all(spec.wp(n).airspeed_mps >= floor for n in CRAB_WAYPOINTS):
         return spec
     return replace(spec, waypoints=tuple(
-        replace(w_, airspeed_mps=max(w_.airspeed_mps, floor)) if w_.name in CRAB_WAYPOINTS
-        else w_ for w_ in spec.waypoints))
+        replace(wp, airspeed_mps=max(wp.airspeed_mps, floor)) if wp.name in CRAB_WAYPOINTS
+        else wp for wp in spec.waypoints))
 
 
 def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
