@@ -1,17 +1,16 @@
 # The demo scenario with the tuned beyond-the-paper set (issue #7); otherwise the paper's landing
 # simulation (section 5, Table 6): L-L pattern (CASE 2), eastward crosswind
 # 3 m/s (blowing FROM 270 deg, across the runway heading 0), start at A on course to B at the
-# landing airspeed 13 m/s, 230 s (the 4 deg final makes the pattern longer than the demo's
-# 165 s). `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo (`crosswind demo`) flies
-# the same file over MAVLink.
+# landing airspeed 13 m/s, 165 s. `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo
+# (`crosswind demo`) flies the same file over MAVLink.
 name: demo-ll-3ms-wind-features
-description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, 4 deg final, crab limit"
+description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around"
 landing: ../landing/paper_table6.yaml   # paths are relative to this file
 aircraft: ../aircraft.yaml
 plant: ../sitl                          # crosswind_sitl configuration directory
 mode: ll                                # straight | helix | ll | auto (CW_PAT_MODE)
 seed: 1
-duration_s: 230.0
+duration_s: 165.0
 telemetry_rate_hz: 20.0                 # guidance updates per simulated second (the daemon's)
 wind:
   speed_mps: 3.0
@@ -32,10 +31,8 @@ parameters:                             # beyond the paper: the tuned set (docs/
   CW_ALT_LEAD: 2                        # glide height command 2 s ahead (the height loop's lag)
   CW_BALK_ROLL: 4                       # balked landing beyond 4 deg of roll near the runway
   CW_UNSTAB_ROLL: 15                    # unstable approach: beyond 15 deg after G, above the flare
-  CW_GLIDE_MAX: 4                       # final no steeper than 4 deg (F, E, D moved back): the
-                                        # aircraft holds its approach speed and some throttle
-  CW_CRAB_MAX: 40                       # approach airspeeds raised so the crosswind needs no
-                                        # more than 40 deg of crab (none at this 3 m/s)
+  # Not here: CW_GLIDE_MAX 4 and CW_CRAB_MAX 40 (the fourth round) are for crosswinds of
+  # 5 m/s and more; at 3 m/s the 4 deg final's longer pattern gave mixed window rates.
   # Off on purpose: CW_FF_ENABLE and CW_WIND_PLACE add nothing on top of the line gain in the
   # campaigns (7 m/s L-L 43 -> 35 of 60 with them); CW_WIND_RMIN shrinks the L-L radius from
   # 124 to 72 m and this very run then misses G laterally.

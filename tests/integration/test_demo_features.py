@@ -1,8 +1,7 @@
 """Issue #7 over MAVLink: the demo scenario with the tuned beyond-the-paper set
 (config/scenarios/demo_ll_3ms_features.yaml: line gain 0.5, altitude lead, bearing
-feasibility, balked landing, unstable-approach go-around, 4 deg final, crab limit) flown by the
-daemon against the plant processes meets the window at G closer to the centre line than the
-paper's guidance does on the same scenario."""
+feasibility, balked landing) flown by the daemon against the plant processes meets the window
+at G closer to the centre line than the paper's guidance does on the same scenario."""
 
 from __future__ import annotations
 
@@ -18,9 +17,9 @@ from crosswind.sim.scenario import load_scenario
 pytestmark = pytest.mark.integration
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "config" / "scenarios"
-# On this seed the paper's guidance meets G at -4.3 m (estimate) / -7.2 m (truth) and the tuned
-# set (with the 4 deg final) at -1.3 / -2.9 m in process, -1.3 / -2.8 m over MAVLink, 1.4 m/s
-# fast -> 0.3 m/s (test_demo.py: the two transports agree within 2 m).
+# On this seed the paper's guidance meets G at -4.4 m (estimate) / -7.3 m (truth) and the tuned
+# set at +0.6 / -2.3 m in process, +0.4 / -2.5 m over MAVLink (test_demo.py: the two transports
+# agree within 2 m).
 IMPROVEMENT_M = 3.0
 
 
