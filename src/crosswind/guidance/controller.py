@@ -137,39 +137,32 @@ def make_config(
     f = features or WindFeatures()
     g = gains or VFGains()
     w = usable(wind)
-    if f.max_final_glide_rad > 0.0:
-        spec = _shallow(spec, limits, pattern_mode, radius_m, acceptance_radius_m,
-                        f.max_final_glide_rad)
-    if f.max_crab_rad > 0.0:
-        spec = crab_speeds(spec, w, f.max_crab_rad, limits.airspeed_max_mps)
-    if f.place_for_wind:
-        spec = place_side(spec, w)
     plan_limits = limits
     if f.wind_radius and w is not None:
         # Eq. (12) at the worst ground speed V_a + |w| with the wind actually blowing.
         plan_limits = replace(limits, max_wind_mps=w.speed_mps)
-    pattern = build_pattern(spec, plan_limits, pattern_mode, radius_m,
-                            acceptance_radius_m=acceptance_radius_m)
+
+    def plan(base: LandingSpec) -> LandingPattern:
+        planned = base
+        if f.max_crab_rad > 0.0:
+            planned = crab_speeds(planned, w, f.max_crab_rad, limits.airspeed_max_mps)
+        if f.place_for_wind:
+            planned = place_side(planned, w)
+        return build_pattern(planned, plan_limits, pattern_mode, radius_m,
+                             acceptance_radius_m=acceptance_radius_m)
+
+    pattern = None
+    if f.max_final_glide_rad > 0.0:
+        try:
+            pattern = plan(shallow_final(spec, f.max_final_glide_rad))
+        except GuidanceError:
+            pattern = None  # the moved final breaks a radius rule: fly the spec's own final
+    if pattern is None:
+        pattern = plan(spec)
     if f.place_for_wind:
         pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
                             g, f, w)
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad, features=f)
-
-
-def _shallow(
-    spec: LandingSpec, limits: AircraftLimits, mode: PatternMode, radius_m: float | None,
-    acceptance_radius_m: float, max_glide_rad: float,
-) -> LandingSpec:
-    """``spec`` with the final no steeper than ``max_glide_rad`` (placement.py); ``spec``
-    itself when the moved pattern cannot be built (its radius rules fail)."""
-    try:
-        shallow = shallow_final(spec, max_glide_rad)
-        if shallow is not spec:
-            build_pattern(shallow, limits, mode, radius_m,
-                          acceptance_radius_m=acceptance_radius_m)
-    except GuidanceError:
-        return spec
-    return shallow
 
 
 def _extended(
