@@ -197,6 +197,25 @@ def test_glide_limit_plans_no_leg_to_g_steeper_than_it(spec: LandingSpec,
     assert paper.legs[paper.gate_index].primitive != p.legs[p.gate_index].primitive
 
 
+@pytest.mark.parametrize("mode", [PatternMode.STRAIGHT, PatternMode.LL])
+def test_glide_crosswind_threshold_keeps_the_paper_final_in_light_or_unknown_wind(
+        spec: LandingSpec, mode: PatternMode) -> None:
+    f = WindFeatures(max_final_glide_rad=math.radians(4.0), glide_min_crosswind_mps=4.5)
+    paper = make_config(spec, LIMITS, mode).pattern
+    shallow = make_config(spec, LIMITS, mode,
+                          features=WindFeatures(max_final_glide_rad=math.radians(4.0))).pattern
+    assert shallow.spec.wp("F") != paper.spec.wp("F")
+    # 4 m/s across the north runway, a 6 m/s headwind (no crosswind), an invalid estimate,
+    # none at all: the spec's own final; 5 m/s across (either side): the shallow one.
+    for w in (wind(0.0, 4.0), wind(-6.0, 0.0), wind(0.0, 6.0, valid=False), None):
+        assert make_config(spec, LIMITS, mode, features=f, wind=w).pattern == paper
+    for w in (wind(0.0, 5.0), wind(0.0, -5.0)):
+        assert make_config(spec, LIMITS, mode, features=f, wind=w).pattern.spec.wp("F") == \
+            shallow.spec.wp("F")
+    with pytest.raises(GuidanceError, match="glide_min_crosswind_mps"):
+        WindFeatures(glide_min_crosswind_mps=-1.0)
+
+
 def test_crab_speeds_raise_e_f_g_to_the_crosswind_over_sin_max_crab(spec: LandingSpec) -> None:
     # 8 m/s from the west across a north runway, 40 deg: 8 / sin 40 = 12.45 m/s; E and F fly
     # 12, G 11 in Table 6, so all three rise; the airspeed limit caps the floor.

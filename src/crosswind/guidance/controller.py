@@ -36,6 +36,7 @@ from crosswind.guidance.landing.pattern import (
 )
 from crosswind.guidance.landing.placement import (
     crab_speeds,
+    crosswind_right_mps,
     extend_final,
     final_shortfall_m,
     place_side,
@@ -152,7 +153,7 @@ def make_config(
                              acceptance_radius_m=acceptance_radius_m)
 
     pattern = None
-    if f.max_final_glide_rad > 0.0:
+    if glide_applies(spec, f, w):
         try:
             pattern = plan(shallow_final(spec, f.max_final_glide_rad))
         except GuidanceError:
@@ -163,6 +164,17 @@ def make_config(
         pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
                             g, f, w)
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad, features=f)
+
+
+def glide_applies(spec: LandingSpec, f: WindFeatures, wind: WindEstimate | None) -> bool:
+    """Whether make_config flies the shallow final: the glide limit is on and, with a crosswind
+    threshold, a valid ``wind`` blows at least that hard across the runway."""
+    if f.max_final_glide_rad <= 0.0:
+        return False
+    if f.glide_min_crosswind_mps <= 0.0:
+        return True
+    w = usable(wind)
+    return w is not None and abs(crosswind_right_mps(spec, w)) >= f.glide_min_crosswind_mps
 
 
 def _extended(

@@ -39,6 +39,10 @@ class WindFeatures:
         max_final_glide_rad: move F, E and D back until neither E-F nor F-G is steeper than
         this (landing/placement.py shallow_final): a final steeper than the idle glide keeps
         the throttle, and with it the differential thrust, at idle; 0 is off.
+        glide_min_crosswind_mps: apply max_final_glide_rad only when the valid planning-time
+        wind has at least this crosswind (|component across the runway|); without a valid
+        estimate the spec's own final is flown. 0: whatever the wind. The shallower final
+        makes the pattern ~50 s longer, which helps only where steering authority is short.
         max_crab_rad: raise the approach airspeeds of E, F and G at planning time so that the
         valid wind's crosswind needs no more crab than this (landing/placement.py
         crab_speeds); 0 is off.
@@ -59,13 +63,14 @@ class WindFeatures:
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
     max_final_glide_rad: float = 0.0
+    glide_min_crosswind_mps: float = 0.0
     max_crab_rad: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
-                     "predict_margin"):
+                     "predict_margin", "glide_min_crosswind_mps"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
                               ("max_final_glide_rad", 30.0), ("max_crab_rad", 90.0)):

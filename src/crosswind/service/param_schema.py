@@ -137,6 +137,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_GLIDE_MAX", math.degrees(f.max_final_glide_rad), 0, 15, "deg", "steepest "
            "glide of the final E-F-G: F, E and D move back along it until no leg is steeper "
            "(0 off)"),
+        _p("CW_GLIDE_XW", f.glide_min_crosswind_mps, 0, 30, "m/s", "CW_GLIDE_MAX only "
+           "when the planning-time wind estimate's crosswind is at least this (0: any wind)"),
         _p("CW_CRAB_MAX", math.degrees(f.max_crab_rad), 0, 80, "deg", "approach airspeeds "
            "of E, F, G raised so the planning-time crosswind needs no more crab (0 off)"),
     ]
@@ -218,6 +220,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         unstable_roll_rad=math.radians(values.get("CW_UNSTAB_ROLL", 0.0)),
         max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
+        glide_min_crosswind_mps=values.get("CW_GLIDE_XW", d.glide_min_crosswind_mps),
         max_crab_rad=math.radians(values.get("CW_CRAB_MAX", 0.0)),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
         altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
