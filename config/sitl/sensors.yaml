@@ -34,6 +34,13 @@ sensors:
     rate_hz: 10.0
     sigma_rad: 0.01             # 0.6 deg
     bias_rad: 0.01              # uncompensated soft iron / declination error, 0.6 deg
+  rangefinder:                  # downward lidar at the CG (TF02 / Lightware SF class), slant range
+    enabled: true               # only a companion reads it (DISTANCE_SENSOR); the plant does not
+    rate_hz: 20.0
+    sigma_m: 0.05
+    min_m: 0.1
+    max_m: 20.0
+    max_tilt_deg: 40.0          # no return beyond this bank/pitch (off-axis reflection)
 
 estimator:
   gps_delay_s: 0.15             # matches the receiver latency above

@@ -78,6 +78,17 @@ class PlantView:
         return self.sim.estimate
 
     @property
+    def rangefinder(self) -> tuple[float, float, float] | None:
+        """(slant range m, NaN without a return; min m; max m) of the plant's downward lidar,
+        None when the plant has none (or it is switched off)."""
+        params = getattr(getattr(self.sim, "sensors", None), "params", None)
+        r = getattr(params, "rangefinder", None)
+        readings = getattr(self.sim, "readings", None)
+        if r is None or not r.enabled or readings is None:
+            return None
+        return float(readings.range_m), float(r.min_m), float(r.max_m)
+
+    @property
     def mode(self) -> int:
         return int(self.sim.autopilot.mode)
 

@@ -32,6 +32,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_ATTITUDE: 10.0,
     M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
     M.MAVLINK_MSG_ID_WIND: 2.0,
+    M.MAVLINK_MSG_ID_DISTANCE_SENSOR: 2.0,
     M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: 2.0,
     M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 2.0,
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
@@ -53,7 +54,8 @@ LEGACY_STREAMS: dict[int, tuple[int, ...]] = {
     M.MAV_DATA_STREAM_RC_CHANNELS: (M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,),
     M.MAV_DATA_STREAM_EXTRA1: (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_SIMSTATE),
     M.MAV_DATA_STREAM_EXTRA2: (M.MAVLINK_MSG_ID_VFR_HUD,),
-    M.MAV_DATA_STREAM_EXTRA3: (M.MAVLINK_MSG_ID_WIND, M.MAVLINK_MSG_ID_SYSTEM_TIME),
+    M.MAV_DATA_STREAM_EXTRA3: (M.MAVLINK_MSG_ID_WIND, M.MAVLINK_MSG_ID_SYSTEM_TIME,
+                               M.MAVLINK_MSG_ID_DISTANCE_SENSOR),
 }
 
 # The heartbeat is never switched off by stream requests: ArduPilot sends it regardless.
@@ -139,6 +141,7 @@ class TelemetryBuilder:
             M.MAVLINK_MSG_ID_ATTITUDE: self.attitude,
             M.MAVLINK_MSG_ID_VFR_HUD: self.vfr_hud,
             M.MAVLINK_MSG_ID_WIND: self.wind,
+            M.MAVLINK_MSG_ID_DISTANCE_SENSOR: self.distance_sensor,
             M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: self.nav_controller_output,
             M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self.servo_output_raw,
             M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self.extended_sys_state,
@@ -252,6 +255,21 @@ class TelemetryBuilder:
         wn, we, wd = self._plant.estimate.wind_ned
         direction_from = math.degrees(math.atan2(-we, -wn)) % 360.0
         return M.MAVLink_wind_message(direction_from, math.hypot(wn, we), -wd)
+
+    def distance_sensor(self) -> mavlink2.MAVLink_message | None:
+        """DISTANCE_SENSOR of the downward lidar (orientation PITCH_270), centimetres, the raw
+        slant range as ArduPilot forwards it; no return is sent as max + 1 cm with signal
+        quality 1 (invalid). None (not sent) when the plant has no rangefinder."""
+        r = self._plant.rangefinder
+        if r is None:
+            return None
+        d_m, lo_m, hi_m = r
+        lo, hi = round(lo_m * 100.0), round(hi_m * 100.0)
+        valid = math.isfinite(d_m)
+        d = _clamp(d_m * 100.0, lo, hi) if valid else hi + 1
+        return M.MAVLink_distance_sensor_message(
+            self._boot_ms(), lo, hi, d, M.MAV_DISTANCE_SENSOR_LASER, 0,
+            M.MAV_SENSOR_ROTATION_PITCH_270, 255, signal_quality=0 if valid else 1)
 
     def nav_controller_output(self) -> mavlink2.MAVLink_message | None:
         nav = self._plant.nav_output

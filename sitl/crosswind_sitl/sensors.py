@@ -15,6 +15,10 @@ receiver, an MS5611 barometer, an MS4525 pitot and a MEMS IMU):
   indicated (equivalent) airspeed sqrt(2 dp / rho0), the sqrt law of a real pitot.
 - IMU: gyro and accelerometer white noise plus a constant turn-on bias drawn from the seed.
 - Magnetometer heading: white noise plus a constant bias (uncompensated soft iron).
+- Rangefinder: a downward lidar at the CG (Benewake TF02 / Lightware class): the slant range
+  along the body z axis to the flat ground, white noise, an update rate, no return (NaN) outside
+  [min_m, max_m] or with the beam beyond max_tilt_deg. Nothing of the plant reads it; it only
+  reaches a companion over MAVLink (DISTANCE_SENSOR), as ArduPilot forwards its rangefinder.
 - Weight on wheels: the gear switch, passed through (the estimator's on_ground).
 """
 
@@ -144,12 +148,30 @@ class MagParams:
 
 
 @dataclass(frozen=True, slots=True)
+class RangefinderParams:
+    enabled: bool = True
+    rate_hz: float = 20.0
+    sigma_m: float = 0.05
+    min_m: float = 0.1
+    max_m: float = 20.0
+    max_tilt_deg: float = 40.0  # beyond this the beam's return is lost (off-axis reflection)
+
+    def __post_init__(self) -> None:
+        _check("rate_hz", self.rate_hz, "in (0, 200]", 0.0 < self.rate_hz <= 200.0)
+        _check("sigma_m", self.sigma_m, ">= 0", self.sigma_m >= 0.0)
+        _check("min_m", self.min_m, ">= 0", self.min_m >= 0.0)
+        _check("max_m", self.max_m, f"> min_m ({self.min_m!r})", self.max_m > self.min_m)
+        _check("max_tilt_deg", self.max_tilt_deg, "in (0, 90)", 0.0 < self.max_tilt_deg < 90.0)
+
+
+@dataclass(frozen=True, slots=True)
 class SensorParams:
     gps: GpsParams = GpsParams()
     baro: BaroParams = BaroParams()
     airspeed: AirspeedParams = AirspeedParams()
     imu: ImuParams = ImuParams()
     mag: MagParams = MagParams()
+    rangefinder: RangefinderParams = RangefinderParams()
 
 
 def load_sensor_params(mapping: Mapping[str, Any] | None, where: str = "sensors") -> SensorParams:
@@ -158,7 +180,8 @@ def load_sensor_params(mapping: Mapping[str, Any] | None, where: str = "sensors"
     if not isinstance(mapping, Mapping):
         raise SitlConfigError(f"{where}: must be a mapping, got {type(mapping).__name__}")
     parts: dict[str, type[Any]] = {"gps": GpsParams, "baro": BaroParams,
-                                   "airspeed": AirspeedParams, "imu": ImuParams, "mag": MagParams}
+                                   "airspeed": AirspeedParams, "imu": ImuParams, "mag": MagParams,
+                                   "rangefinder": RangefinderParams}
     for key in mapping:
         if key not in parts:
             raise SitlConfigError(f"{where}.{key}: unknown sensor (known: {', '.join(parts)})")
@@ -189,6 +212,8 @@ class SensorReadings:
     mag_fresh: bool
     heading_rad: float
     weight_on_wheels: bool
+    range_fresh: bool = False
+    range_m: float = math.nan  # slant range along body z; NaN: no return (or no rangefinder)
 
 
 class _Clock:
@@ -245,6 +270,7 @@ class Sensors:
         self._rng_pitot = random.Random(f"pitot:{s}")
         self._rng_imu = random.Random(f"imu:{s}")
         self._rng_mag = random.Random(f"mag:{s}")
+        self._rng_range = random.Random(f"range:{s}")
         g, imu = p.gps, p.imu
         self._gps_drift = [_GaussMarkov(self._rng_gps, sig, g.drift_tau_s) for sig in
                            (g.horizontal_drift_sigma_m, g.horizontal_drift_sigma_m,
@@ -258,6 +284,7 @@ class Sensors:
         self._clk_baro = _Clock(p.baro.rate_hz)
         self._clk_pitot = _Clock(p.airspeed.rate_hz)
         self._clk_mag = _Clock(p.mag.rate_hz)
+        self._clk_range = _Clock(p.rangefinder.rate_hz)
         self.gps_enabled = g.enabled
         # Truth history for the GPS latency: (time, position, velocity), newest last.
         self._history: deque[tuple[float, Vec3, Vec3]] = deque()
@@ -324,11 +351,25 @@ class Sensors:
         else:
             hdg = last.heading_rad if last is not None else truth.euler_rad[2]
 
+        range_fresh = p.rangefinder.enabled and self._clk_range.due(t)
+        rng = (self._range(truth) if range_fresh else
+               last.range_m if last is not None else math.nan)
+
         out = SensorReadings(t, gyro, accel, gps_fresh, gps_fix, gps_pos, gps_vel, sats,
                              baro_fresh, baro, pitot_fresh, dp, ias, mag_fresh, hdg,
-                             truth.on_ground)
+                             truth.on_ground, range_fresh, rng)
         self._last = out
         return out
+
+    def _range(self, truth: TruthState) -> float:
+        """One lidar sample: the distance along body z to the ground plane z = 0, or NaN."""
+        r = self.params.rangefinder
+        cos_tilt = math.cos(truth.euler_rad[0]) * math.cos(truth.euler_rad[1])
+        noise = self._rng_range.gauss(0.0, r.sigma_m)  # drawn every sample: one stream per rate
+        if cos_tilt < math.cos(math.radians(r.max_tilt_deg)):
+            return math.nan
+        d = -truth.position_ned[2] / cos_tilt + noise
+        return d if r.min_m <= d <= r.max_m else math.nan
 
     def _update_gps(self, truth: TruthState) -> tuple[bool, Vec3, Vec3, int] | None:
         g = self.params.gps
