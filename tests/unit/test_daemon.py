@@ -89,6 +89,7 @@ def test_discovery_heartbeats_as_the_companion_and_requests_the_telemetry_rates(
             dialect.MAVLINK_MSG_ID_WIND: 500_000.0,
             dialect.MAVLINK_MSG_ID_HOME_POSITION: 2_000_000.0,
             dialect.MAVLINK_MSG_ID_SYSTEM_TIME: 1_000_000.0,
+            dialect.MAVLINK_MSG_ID_DISTANCE_SENSOR: 50_000.0,
         }
         await f.fly(1.0)
         await f.wait_for(lambda: len(f.plane.of_type("HEARTBEAT")) >= 2, "a second heartbeat")

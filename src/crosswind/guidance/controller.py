@@ -43,6 +43,12 @@ from crosswind.guidance.landing.placement import (
     shallow_final,
 )
 from crosswind.guidance.landing.predict import PredictorState, forecast_window
+from crosswind.guidance.landing.range_height import (
+    RANGE_PHASES,
+    HeightOffset,
+    corrected,
+    update_offset,
+)
 from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.legs import Leg, leg_armed, leg_complete
 from crosswind.guidance.primitives import Line
@@ -108,7 +114,8 @@ class ControllerState:
     route_start: how many start legs precede the pattern; leg_index: the active leg; armed:
     its exit-plane gate (Leg.arm_first); helix_memory: the helix follower's travelled angle;
     gate_window: the window result once G is crossed on this attempt; predictor: the window
-    forecast's memory (WindFeatures.predict_window).
+    forecast's memory (WindFeatures.predict_window); height_offset: the rangefinder's height
+    correction from G to touchdown (WindFeatures.range_landing; None elsewhere).
     """
 
     machine: MachineState
@@ -119,6 +126,7 @@ class ControllerState:
     helix_memory: float | None = None
     gate_window: WindowResult | None = None
     predictor: PredictorState = field(default_factory=PredictorState)
+    height_offset: HeightOffset | None = None
 
 
 def make_config(
@@ -328,8 +336,12 @@ def step(
     if cs.machine.phase not in (LandingPhase.HAND_BACK, LandingPhase.STOPPED):
         cs = _advance(config, cs, aircraft)
     cs, miss = _forecast(config, cs, aircraft)
-    machine, events = transition(cs.machine, _inputs(config, cs, aircraft, miss))
+    cs = _range(config, cs, aircraft)
+    seen = aircraft if cs.height_offset is None else corrected(aircraft, cs.height_offset)
+    machine, events = transition(cs.machine, _inputs(config, cs, seen, miss))
     cs = replace(cs, machine=machine)
+    if cs.height_offset is not None and machine.phase not in RANGE_PHASES:
+        cs, seen = replace(cs, height_offset=None), aircraft
     if machine.phase is LandingPhase.GO_AROUND and events:
         balked = events[0].kind is EventKind.BALKED_LANDING
         route, n = _start_route(config, aircraft, "go-around", balked)
@@ -337,8 +349,19 @@ def step(
                      helix_memory=None, gate_window=None)
     elif events and events[0].phase_from is LandingPhase.GO_AROUND:
         cs = replace(cs, gate_window=None)
-    cs, sp = _setpoints(config, cs, aircraft, usable(wind))
+    cs, sp = _setpoints(config, cs, seen, usable(wind))
+    if cs.height_offset is not None and not sp.throttle_idle:
+        # The autopilot flies the target on its own estimate: shift it by the offset.
+        sp = replace(sp, altitude_m=sp.altitude_m + cs.height_offset.offset_m)
     return cs, ControllerOutput(sp, events)
+
+
+def _range(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState
+           ) -> ControllerState:
+    """The rangefinder offset updated in RANGE_PHASES (started at 0 on entering them)."""
+    if not config.features.range_landing or cs.machine.phase not in RANGE_PHASES:
+        return cs
+    return replace(cs, height_offset=update_offset(cs.height_offset or HeightOffset(), aircraft))
 
 
 def _shaped(

@@ -46,6 +46,13 @@ class WindFeatures:
         max_crab_rad: raise the approach airspeeds of E, F and G at planning time so that the
         valid wind's crosswind needs no more crab than this (landing/placement.py
         crab_speeds); 0 is off.
+        range_landing: after G (short approach and flare), take the height above the runway
+        from the downward rangefinder when it has a valid return (AircraftState.
+        range_height_m): the offset of the estimated height from it is filtered
+        (RANGE_TAU_S) and removed from the flare and balk decisions and added to the height
+        commands, which the autopilot flies on its own estimate (as ArduPlane's
+        RNGFND_LANDING corrects its landing height). Assumes the ground under the short
+        approach is level with the runway.
     """
 
     wind_radius: bool = False
@@ -65,6 +72,7 @@ class WindFeatures:
     max_final_glide_rad: float = 0.0
     glide_min_crosswind_mps: float = 0.0
     max_crab_rad: float = 0.0
+    range_landing: bool = False
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):

@@ -21,6 +21,8 @@ class AircraftState:
     airspeed_mps: indicated/true airspeed the autopilot controls, m/s.
     heading_rad / roll_rad / pitch_rad: attitude, radians (heading clockwise from north).
     on_ground: the autopilot reports the aircraft landed.
+    range_height_m: height of the aircraft above the ground under it from a downward
+    rangefinder (tilt-corrected, ``height_from_range``), m; None without a valid return.
     """
 
     time_s: float
@@ -31,6 +33,7 @@ class AircraftState:
     roll_rad: float = 0.0
     pitch_rad: float = 0.0
     on_ground: bool = False
+    range_height_m: float | None = None
 
     @property
     def altitude_m(self) -> float:
@@ -66,3 +69,9 @@ class GuidanceCommand:
     airspeed_mps: float
     crosstrack_error_m: float
     altitude_error_m: float
+
+
+def height_from_range(slant_m: float, roll_rad: float, pitch_rad: float) -> float:
+    """Height above flat ground from a body-down rangefinder's slant range (m): the beam runs
+    along body z, so the vertical is slant cos(roll) cos(pitch)."""
+    return slant_m * math.cos(roll_rad) * math.cos(pitch_rad)

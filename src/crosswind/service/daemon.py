@@ -200,6 +200,7 @@ class Daemon:
                 heartbeat_timeout=cfg.mavlink.heartbeat_timeout_s,
                 message_rates={"GLOBAL_POSITION_INT": rate, "ATTITUDE": rate, "VFR_HUD": rate,
                                "EXTENDED_SYS_STATE": 2.0, "WIND": 2.0, "HOME_POSITION": 0.5,
+                               "DISTANCE_SENSOR": rate,
                                # time_boot_ms going back reveals a reboot shorter than the
                                # heartbeat timeout (the session watches SYSTEM_TIME)
                                "SYSTEM_TIME": 1.0},
@@ -220,6 +221,7 @@ class Daemon:
             ("VFR_HUD", self.assembler.on_vfr_hud),
             ("EXTENDED_SYS_STATE", self.assembler.on_extended_sys_state),
             ("WIND", self.assembler.on_wind),
+            ("DISTANCE_SENSOR", self.assembler.on_distance_sensor),
             ("HOME_POSITION", self._on_home),
         ):
             session.subscribe(kind, self._from_autopilot(handler))

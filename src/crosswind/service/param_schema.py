@@ -141,6 +141,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
            "when the planning-time wind estimate's crosswind is at least this (0: any wind)"),
         _p("CW_CRAB_MAX", math.degrees(f.max_crab_rad), 0, 80, "deg", "approach airspeeds "
            "of E, F, G raised so the planning-time crosswind needs no more crab (0 off)"),
+        _p("CW_RNG_LAND", int(f.range_landing), 0, 1, "", "1: from G to touchdown, correct "
+           "the height by a downward rangefinder (DISTANCE_SENSOR) when it has a return"),
     ]
 
 
@@ -222,6 +224,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
         glide_min_crosswind_mps=values.get("CW_GLIDE_XW", d.glide_min_crosswind_mps),
         max_crab_rad=math.radians(values.get("CW_CRAB_MAX", 0.0)),
+        range_landing=on("CW_RNG_LAND"),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
         altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
     )

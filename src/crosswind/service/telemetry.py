@@ -2,7 +2,8 @@
 
 The MAVLink layer knows messages and the guidance core knows none, so this is the one place
 that reads message fields. A state is produced on each GLOBAL_POSITION_INT (the event that
-drives the guidance loop); ATTITUDE, VFR_HUD and EXTENDED_SYS_STATE update the latest values.
+drives the guidance loop); ATTITUDE, VFR_HUD, EXTENDED_SYS_STATE and a downward DISTANCE_SENSOR
+update the latest values.
 Implausible telemetry (non-finite fields, a jump no aircraft can make, a speed beyond the
 airframe) is rejected and counted, never steered on.
 """
@@ -14,10 +15,14 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-from crosswind.guidance.state import AircraftState
+from crosswind.guidance.state import AircraftState, height_from_range
 from crosswind.service.geodesy import GeodesyError, LocalFrame
 
 MAV_LANDED_STATE_ON_GROUND = 1
+MAV_SENSOR_ROTATION_PITCH_270 = 25  # facing down
+RANGE_MAX_AGE_S = 0.5
+"""A rangefinder return older than this (autopilot time) is not used: the aircraft sinks
+~0.5 m in that time on the glide."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,6 +43,8 @@ class TelemetryAssembler:
         self.heading_rad = 0.0
         self.on_ground = False
         self.wind_ned: tuple[float, float, float] | None = None
+        self.range_m: float | None = None  # the last downward slant range, m (None: no return)
+        self.range_time_s = -math.inf
         self.last: AircraftState | None = None
 
     def _reject(self, why: str) -> None:
@@ -66,6 +73,21 @@ class TelemetryAssembler:
         if math.isfinite(d) and math.isfinite(s) and 0.0 <= s < 60.0:
             to = math.radians(d) + math.pi
             self.wind_ned = (s * math.cos(to), s * math.sin(to), -float(msg.speed_z))
+
+    def on_distance_sensor(self, msg: Any) -> None:
+        """DISTANCE_SENSOR (cm): only a downward sensor; a reading outside its own
+        [min, max] or flagged invalid (signal_quality 1) is no return."""
+        if int(msg.orientation) != MAV_SENSOR_ROTATION_PITCH_270:
+            return
+        d, lo, hi = int(msg.current_distance), int(msg.min_distance), int(msg.max_distance)
+        quality = int(getattr(msg, "signal_quality", 0))
+        self.range_m = d / 100.0 if lo <= d <= hi and quality != 1 else None
+        self.range_time_s = msg.time_boot_ms / 1000.0
+
+    def _range_height(self, t: float) -> float | None:
+        if self.range_m is None or not 0.0 <= t - self.range_time_s <= RANGE_MAX_AGE_S:
+            return None
+        return height_from_range(self.range_m, self.roll_rad, self.pitch_rad)
 
     def on_global_position_int(self, msg: Any) -> AircraftState | None:
         """A new state, or None when the fix is rejected (the reason is counted)."""
@@ -103,6 +125,7 @@ class TelemetryAssembler:
             roll_rad=self.roll_rad,
             pitch_rad=self.pitch_rad,
             on_ground=self.on_ground,
+            range_height_m=self._range_height(t),
         )
         self.last = state
         return state
@@ -110,3 +133,4 @@ class TelemetryAssembler:
     def reset(self) -> None:
         """Forget the track (autopilot reboot: time and position may restart)."""
         self.last = None
+        self.range_m, self.range_time_s = None, -math.inf

@@ -26,7 +26,7 @@ import numpy.typing as npt
 from crosswind.guidance.controller import LandingController
 from crosswind.guidance.landing.machine import TERMINAL_PHASES, LandingEvent, LandingPhase
 from crosswind.guidance.landing.pattern import LandingPattern
-from crosswind.guidance.state import AircraftState
+from crosswind.guidance.state import AircraftState, height_from_range
 from crosswind.guidance.wind import WindEstimate, WindTracker
 from crosswind.service import param_schema as ps
 from crosswind.service.config import PolicyConfig
@@ -227,10 +227,15 @@ def aircraft_state(sim: Simulator) -> AircraftState:
     """What the daemon's TelemetryAssembler builds from the endpoint's messages: the estimate."""
     est = sim.estimate
     yaw = math.remainder(est.euler_rad[2], 2.0 * math.pi)
+    # The rangefinder's slant range as DISTANCE_SENSOR carries it, levelled with the
+    # estimated attitude as the assembler does (NaN: no return).
+    slant = sim.readings.range_m if sim.readings is not None else math.nan
+    rng = (height_from_range(slant, est.euler_rad[0], est.euler_rad[1])
+           if math.isfinite(slant) else None)
     return AircraftState(time_s=sim.time_s, position_ned=est.position_ned,
                          velocity_ned=est.velocity_ned, airspeed_mps=est.airspeed_mps,
                          heading_rad=yaw, roll_rad=est.euler_rad[0], pitch_rad=est.euler_rad[1],
-                         on_ground=est.on_ground)
+                         on_ground=est.on_ground, range_height_m=rng)
 
 
 def send_commands(autopilot: Any, requests: list[CommandRequest]) -> int:
