@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from crosswind_sitl.sensors import RangefinderParams
 from crosswind_sitl.types import ActuatorCommand
 
 from .test_endpoint_fakes import HOME, Peer, make_endpoint, run_steps
@@ -177,3 +179,25 @@ def test_messages_for_the_companion_are_forwarded_to_its_link_only() -> None:
     assert len(got) == 1 and got[0].get_srcSystem() == 255
     assert bystander.received == []
     assert gcs.take("PARAM_VALUE") == []  # not answered by the autopilot
+
+
+def test_distance_sensor_forwards_the_downward_lidar_in_centimetres() -> None:
+    ep, sim = make_endpoint()
+    gcs = Peer(ep, "gcs")
+    run_steps(ep, sim, 60)
+    assert gcs.take("DISTANCE_SENSOR") == []  # a plant without a rangefinder sends none
+    sim.sensors = SimpleNamespace(params=SimpleNamespace(rangefinder=RangefinderParams()))
+    sim.readings = SimpleNamespace(range_m=7.456)
+    gcs.send(_cmd_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_DISTANCE_SENSOR, 100_000))
+    run_steps(ep, sim, 49)
+    got = gcs.take("DISTANCE_SENSOR")
+    assert len(got) == 10
+    d = got[-1]
+    assert (d.min_distance, d.max_distance, d.current_distance) == (10, 2000, 746)
+    assert (d.orientation, d.type, d.signal_quality) == (
+        M.MAV_SENSOR_ROTATION_PITCH_270, M.MAV_DISTANCE_SENSOR_LASER, 0)
+    assert 0 <= sim.time_s * 1000 - d.time_boot_ms < 100  # stamped when sent, at 10 Hz
+    sim.readings = SimpleNamespace(range_m=math.nan)  # no return: beyond max, flagged invalid
+    run_steps(ep, sim, 5)
+    d = gcs.take("DISTANCE_SENSOR")[-1]
+    assert (d.current_distance, d.signal_quality) == (2001, 1)

@@ -29,6 +29,7 @@ from crosswind_sitl.sensors import (
     GpsParams,
     ImuParams,
     MagParams,
+    RangefinderParams,
     SensorParams,
     SensorReadings,
     Sensors,
@@ -84,7 +85,8 @@ def quiet_params() -> SensorParams:
                       vertical_drift_sigma_m=0.0, velocity_sigma_mps=0.0),
         baro=BaroParams(sigma_m=0.0, drift_sigma_m=0.0),
         airspeed=AirspeedParams(pressure_sigma_pa=0.0, pressure_offset_pa=0.0, scale=1.0),
-        imu=ImuParams(0.0, 0.0, 0.0, 0.0), mag=MagParams(sigma_rad=0.0, bias_rad=0.0))
+        imu=ImuParams(0.0, 0.0, 0.0, 0.0), mag=MagParams(sigma_rad=0.0, bias_rad=0.0),
+        rangefinder=RangefinderParams(sigma_m=0.0))
 
 
 def start_estimate(truth: TruthState) -> EstimatedState:
@@ -227,6 +229,38 @@ def test_losing_gps_does_not_change_the_other_sensors_noise() -> None:
     assert run(True) == run(False)
 
 
+def test_rangefinder_reads_the_slant_range_and_no_return_beyond_range_or_tilt() -> None:
+    s, _, k = make(quiet_params(), alt=8.0)
+    r = s.update(k.step(DT, math.radians(30.0)), DT)
+    assert r.range_fresh and r.range_m == pytest.approx(8.0 / math.cos(math.radians(30.0)))
+    fresh = sum(s.update(k.step(DT, math.radians(30.0)), DT).range_fresh for _ in range(50))
+    assert fresh == 20  # 20 Hz over 1 s
+    high, _, kh = make(quiet_params(), alt=25.0)  # beyond max_m 20
+    assert math.isnan(high.update(kh.step(DT), DT).range_m)
+    tilted, _, kt = make(quiet_params(), alt=5.0)  # 45 deg of bank, beyond max_tilt_deg 40
+    assert math.isnan(tilted.update(kt.step(DT, math.radians(45.0)), DT).range_m)
+    off = dataclasses.replace(quiet_params(), rangefinder=RangefinderParams(enabled=False))
+    so, _, ko = make(off, alt=8.0)
+    assert not any(math.isfinite(so.update(ko.step(DT), DT).range_m) for _ in range(10))
+
+
+def test_rangefinder_noise_has_its_sigma_and_its_own_stream() -> None:
+    noisy = dataclasses.replace(quiet_params(), rangefinder=RangefinderParams(
+        rate_hz=50.0, sigma_m=0.1))
+    s, _, k = make(noisy, alt=10.0)
+    errs = [r.range_m - 10.0 for r in (s.update(k.step(DT), DT) for _ in range(3000))]
+    assert statistics.pstdev(errs) == pytest.approx(0.1, rel=0.1)
+
+    def others(rangefinder: bool) -> list[tuple[Vec3, float, float]]:
+        p = dataclasses.replace(SensorParams(),
+                                rangefinder=RangefinderParams(enabled=rangefinder))
+        s, _, k = make(p, seed=5)
+        return [(r.gyro_body, r.baro_alt_m, r.indicated_airspeed_mps)
+                for r in (s.update(k.step(DT), DT) for _ in range(100))]
+
+    assert others(True) == others(False)
+
+
 def test_sensor_config_errors_name_the_key_path() -> None:
     with pytest.raises(SitlConfigError, match=r"sensors\.gps\.rate_hz: must be in \(0, 50\]"):
         load_sensor_params({"gps": {"rate_hz": 0}})
@@ -236,6 +270,9 @@ def test_sensor_config_errors_name_the_key_path() -> None:
         load_sensor_params({"lidar": {}})
     with pytest.raises(SitlConfigError, match=r"estimator\.wind_tau_s: must be a number"):
         load_estimator_params({"wind_tau_s": "slow"})
+    with pytest.raises(SitlConfigError,
+                       match=r"sensors\.rangefinder\.max_m: must be > min_m \(0\.5\), got 0\.2"):
+        load_sensor_params({"rangefinder": {"min_m": 0.5, "max_m": 0.2}})
     assert load_sensor_params({"gps": {"rate_hz": 10}}).gps.rate_hz == 10.0
 
 

@@ -336,3 +336,19 @@ def test_long_statustext_is_chunked_and_a_full_last_chunk_is_followed_by_an_empt
     assert [(m.id, m.chunk_seq, len(m.text)) for m in chunks] == [(7, 0, 50), (7, 1, 50),
                                                                    (7, 2, 0)]
     assert [(m.id, len(m.text)) for m in statustext_chunks("y" * 50, 7)] == [(0, 50)]
+
+
+def test_a_downward_rangefinder_reaches_the_state_the_guidance_sees(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=Airframe(height=12.0, turn_rate=0.1))
+        f.plane.rangefinder = True
+        await f.start()
+        await f.fly(1.0)
+        last = f.daemon.assembler.last
+        assert last is not None and last.range_height_m == pytest.approx(12.0, abs=0.02)
+        f.plane.air.height = 25.0  # beyond the sensor's 20 m: no return, no height
+        await f.fly(0.5)
+        assert f.daemon.assembler.last.range_height_m is None
+        assert await f.stop() == 0
+
+    asyncio.run(scenario())

@@ -93,6 +93,8 @@ class FakeArduPlane(FakeAutopilot):
     telemetry_on: bool = True
     heartbeat_on: bool = True
     send_home: bool = True
+    #: A downward rangefinder (DISTANCE_SENSOR, 0.1-20 m) reading the true height.
+    rangefinder: bool = False
     intervals_us: dict[int, float] = field(default_factory=dict)
     interval_requests: int = 0
     mode_requests: list[int] = field(default_factory=list)
@@ -268,6 +270,11 @@ class FakeArduPlane(FakeAutopilot):
             RUNWAY_AMSL_M + a.height, a.climb))
         landed = dialect.MAV_LANDED_STATE_ON_GROUND if a.on_ground else 2
         self.say(dialect.MAVLink_extended_sys_state_message(0, landed))
+        if self.rangefinder:
+            cm = round(a.height * 100 / math.cos(roll))
+            self.say(dialect.MAVLink_distance_sensor_message(
+                ms, 10, 2000, cm if 10 <= cm <= 2000 else 2001, 0, 0, 25, 255,
+                signal_quality=0 if 10 <= cm <= 2000 else 1))
         lat, lon, alt = ORIGIN.to_geodetic(a.north, a.east, -a.height)
         self.position_reports += 1
         self.say(dialect.MAVLink_global_position_int_message(

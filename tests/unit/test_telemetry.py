@@ -69,3 +69,36 @@ def test_wind_from_the_west_blows_east() -> None:
     a = _ready()
     a.on_wind(M(direction=270.0, speed=3.0, speed_z=0.0))
     assert a.wind_ned == pytest.approx((0.0, 3.0, 0.0), abs=1e-9)
+
+
+def _range(t_ms: int, cm: int, orientation: int = 25, quality: int = 0):
+    return M(time_boot_ms=t_ms, min_distance=10, max_distance=2000, current_distance=cm,
+             orientation=orientation, signal_quality=quality)
+
+
+def test_a_downward_rangefinder_gives_the_tilt_corrected_height_while_fresh() -> None:
+    a = _ready()  # roll 0.1, pitch 0.02 rad
+    assert a.on_global_position_int(_gpi(1000, 0, 0, 555)).range_height_m is None
+    a.on_distance_sensor(_range(1000, 500))
+    s = a.on_global_position_int(_gpi(1100, 1.3, 0, 555))
+    assert s.range_height_m == pytest.approx(5.0 * math.cos(0.1) * math.cos(0.02))
+    # Older than RANGE_MAX_AGE_S (0.5 s): no longer used.
+    assert a.on_global_position_int(_gpi(1600, 7.8, 0, 555)).range_height_m is None
+
+
+@pytest.mark.parametrize("reading", [
+    _range(1000, 2001),  # beyond its own max: no return
+    _range(1000, 5),  # below its min
+    _range(1000, 500, quality=1),  # flagged invalid
+])
+def test_a_rangefinder_without_a_valid_return_gives_no_height(reading) -> None:
+    a = _ready()
+    a.on_distance_sensor(_range(900, 500))
+    a.on_distance_sensor(reading)
+    assert a.on_global_position_int(_gpi(1100, 0, 0, 555)).range_height_m is None
+
+
+def test_a_forward_facing_distance_sensor_is_not_a_height() -> None:
+    a = _ready()
+    a.on_distance_sensor(_range(1000, 500, orientation=0))
+    assert a.on_global_position_int(_gpi(1100, 0, 0, 555)).range_height_m is None

@@ -91,3 +91,23 @@ def test_in_8_ms_of_crosswind_a_crab_limit_keeps_the_slower_final_on_its_track()
     held = build_report(_fly(s, **glide, CW_CRAB_MAX=40.0)).windows[0]
     assert abs(blown.estimate.lateral_m) > 50.0
     assert held.passed and abs(held.estimate.lateral_m) < 6.0
+
+
+def test_a_rangefinder_flares_the_landing_the_drifted_height_estimate_flew_into_the_ground(
+        ) -> None:
+    # x1/straight/16 (third-round tuned set, as in its campaign): the height estimate reads
+    # ~1.5 m high at the runway, the aircraft meets the ground on the glide before the flare
+    # (1.2 m/s of sink at 10.9 m/s) and pitches past -5 deg. With the rangefinder correction
+    # from G the same draw flares and stops on the runway.
+    s = _draw("x1/straight/16", duration_s=210.0)
+    tuned = {**TUNED, "CW_UNSTAB_ROLL": 15.0}
+    crashed = _fly(s, **tuned)
+    assert crashed.crash_reason is not None and "pitch" in crashed.crash_reason
+    hit = build_report(crashed).touchdown
+    flown = _fly(s, **tuned, CW_RNG_LAND=1.0)
+    assert flown.crash_reason is None
+    td = build_report(flown).touchdown
+    assert hit is not None and td is not None and td.on_runway
+    # Flared: it floats on (18 m further here) and meets the runway sinking slower.
+    assert td.along_m > hit.along_m + 10.0 and td.sink_mps < hit.sink_mps - 0.1
+    assert flown.events[-1].kind is EventKind.STOPPED
