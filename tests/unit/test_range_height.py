@@ -8,6 +8,7 @@ import dataclasses
 import math
 
 import pytest
+from test_controller import _fly, _pattern_points, spec  # noqa: F401  (fixture)
 
 from crosswind.guidance.controller import LandingController, WindFeatures
 from crosswind.guidance.landing.machine import LandingPhase
@@ -21,8 +22,6 @@ from crosswind.guidance.landing.range_height import (
 )
 from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.state import AircraftState, height_from_range
-
-from test_controller import _fly, _pattern_points, spec  # noqa: F401  (fixture)
 
 P = LandingPhase
 
