@@ -135,7 +135,8 @@ CONFIG_FIELDS: dict[str, str] = {
     "mavlink.heartbeat_timeout_s": "no autopilot HEARTBEAT for this long: the link is lost "
     "(a hand-back if commanding)",
     "mavlink.telemetry_rate_hz": "rate requested with SET_MESSAGE_INTERVAL for "
-    "GLOBAL_POSITION_INT, ATTITUDE and VFR_HUD; one guidance update per position message",
+    "GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD and DISTANCE_SENSOR; one guidance update per position "
+    "message",
     "mavlink.signing_key_file": "MAVLink 2 signing key file (32 bytes), relative to this file",
     "mavlink.signing_passphrase": "MAVLink 2 signing key as a passphrase (SHA-256 of it, as "
     "MAVProxy's `signing setup`); keep the file private",
