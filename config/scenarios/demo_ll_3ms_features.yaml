@@ -4,7 +4,7 @@
 # landing airspeed 13 m/s, 165 s. `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo
 # (`crosswind demo`) flies the same file over MAVLink.
 name: demo-ll-3ms-wind-features
-description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around"
+description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, glide and crab limits (not acting at 3 m/s), rangefinder height"
 landing: ../landing/paper_table6.yaml   # paths are relative to this file
 aircraft: ../aircraft.yaml
 plant: ../sitl                          # crosswind_sitl configuration directory
@@ -31,8 +31,11 @@ parameters:                             # beyond the paper: the tuned set (docs/
   CW_ALT_LEAD: 2                        # glide height command 2 s ahead (the height loop's lag)
   CW_BALK_ROLL: 4                       # balked landing beyond 4 deg of roll near the runway
   CW_UNSTAB_ROLL: 15                    # unstable approach: beyond 15 deg after G, above the flare
-  # Not here: CW_GLIDE_MAX 4 and CW_CRAB_MAX 40 (the fourth round) are for crosswinds of
-  # 5 m/s and more; at 3 m/s the 4 deg final's longer pattern gave mixed window rates.
+  CW_GLIDE_MAX: 4                       # a final no steeper than 4 deg (the idle glide is ~3 deg) ...
+  CW_GLIDE_XW: 4.5                      # ... only from 4.5 m/s of crosswind: not at 3 m/s (the
+                                        # longer pattern gave mixed window rates at 3-4 m/s)
+  CW_CRAB_MAX: 40                       # approach airspeed >= crosswind / sin 40: from 7.1 m/s on
+  CW_RNG_LAND: 1                        # from G, the height by the plant's lidar (DISTANCE_SENSOR)
   # Off on purpose: CW_FF_ENABLE and CW_WIND_PLACE add nothing on top of the line gain in the
   # campaigns (7 m/s L-L 43 -> 35 of 60 with them); CW_WIND_RMIN shrinks the L-L radius from
   # 124 to 72 m and this very run then misses G laterally.

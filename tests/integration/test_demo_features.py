@@ -1,10 +1,13 @@
 """Issue #7 over MAVLink: the demo scenario with the tuned beyond-the-paper set
 (config/scenarios/demo_ll_3ms_features.yaml: line gain 0.5, altitude lead, bearing
-feasibility, balked landing) flown by the daemon against the plant processes meets the window
-at G closer to the centre line than the paper's guidance does on the same scenario."""
+feasibility, balked landing, unstable approach, the glide and crab limits that do not act at
+3 m/s, the rangefinder height) flown by the daemon against the plant processes meets the window
+at G closer to the centre line than the paper's guidance does on the same scenario, and the
+plant's lidar reaches the daemon."""
 
 from __future__ import annotations
 
+import json
 import pathlib
 
 import pytest
@@ -24,9 +27,14 @@ IMPROVEMENT_M = 3.0
 
 
 @pytest.fixture(scope="module")
-def flown(tmp_path_factory: pytest.TempPathFactory) -> tuple[LandingReport, LandingReport]:
+def out_dir(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    return tmp_path_factory.mktemp("f")
+
+
+@pytest.fixture(scope="module")
+def flown(out_dir: pathlib.Path) -> tuple[LandingReport, LandingReport]:
     features = load_scenario(SCENARIOS / "demo_ll_3ms_features.yaml")
-    demo: DemoResult = run_demo(features, speedup=10.0, out_dir=tmp_path_factory.mktemp("f"))
+    demo: DemoResult = run_demo(features, speedup=10.0, out_dir=out_dir)
     assert len(demo.flight) > 0, "the daemon never engaged"
     paper = run_scenario(load_scenario(SCENARIOS / "demo_ll_3ms.yaml"),
                          guided_at_s=demo.guided_at_s or 0.0,
@@ -51,3 +59,18 @@ def test_features_over_mavlink_end_in_a_defined_safe_state(
     # Landed and stopped on the runway, or balked (CW_BALK_ROLL) and climbing away.
     stopped = features.stop is not None and features.stop.on_runway
     assert stopped or features.balked == 1, features.final_phase
+
+
+def test_the_plants_rangefinder_reaches_the_daemon_over_mavlink(
+        flown: tuple[LandingReport, LandingReport], out_dir: pathlib.Path) -> None:
+    # CW_RNG_LAND: the daemon's state carries the lidar height (DISTANCE_SENSOR through the
+    # endpoint and the assembler) on the short approach and in the flare, within the sensor's
+    # 20 m, and it agrees with the estimated height to the estimate's own error.
+    records = [json.loads(line) for line in (out_dir / "decisions.jsonl").read_text().splitlines()]
+    low = [r for r in records if r["phase"] in ("short_approach", "flaring") and r["h"] > 1.0]
+    assert low
+    seen = [r for r in low if r["h_range"] is not None]
+    assert len(seen) > 0.9 * len(low)
+    assert all(abs(r["h"] - r["h_range"]) < 4.0 for r in seen)
+    high = [r for r in records if r["phase"] == "pattern" and r["h"] > 25.0]
+    assert high and all(r["h_range"] is None for r in high)  # beyond its range: no return

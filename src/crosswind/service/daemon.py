@@ -492,6 +492,7 @@ class Daemon:
         rec = {
             "t": state.time_s, "phase": sp.phase.value, "leg": sp.leg,
             "n": state.position_ned[0], "e": state.position_ned[1], "h": state.altitude_m,
+            "h_range": state.range_height_m,
             "airspeed": state.airspeed_mps, "course": state.course_rad,
             "cmd_course": sp.course_rad, "cmd_alt": sp.altitude_m, "cmd_airspeed": sp.airspeed_mps,
             "xtrack": sp.crosstrack_m, "alt_err": sp.altitude_error_m,
