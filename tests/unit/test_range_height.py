@@ -85,7 +85,9 @@ def test_past_g_the_height_commands_carry_the_offset_and_before_g_nothing_change
     for st, a, b in flare:
         profile = f.altitude_at(f.distance_past_start(st.position_ned))
         assert b.altitude_m == pytest.approx(profile)  # the paper: the estimate's profile
-        assert a.altitude_m == pytest.approx(profile + 2.0, abs=0.05)  # shifted by the offset
+        # Shifted by the offset, but the runway itself (the flare's end) stays the runway: the
+        # autopilot's cue to land.
+        assert a.altitude_m == pytest.approx(profile + 2.0 if profile > 0.0 else 0.0, abs=0.05)
     short = [a for _, a, _ in pairs if a.phase is P.SHORT_APPROACH]
     assert short and all(a.phase is not P.GO_AROUND for _, a, _ in pairs)
     taxi = [a for _, a, _ in pairs if a.phase in (P.TAXI, P.STOPPED)]

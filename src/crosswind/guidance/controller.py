@@ -350,8 +350,11 @@ def step(
     elif events and events[0].phase_from is LandingPhase.GO_AROUND:
         cs = replace(cs, gate_window=None)
     cs, sp = _setpoints(config, cs, seen, usable(wind))
-    if cs.height_offset is not None and not sp.throttle_idle:
-        # The autopilot flies the target on its own estimate: shift it by the offset.
+    if cs.height_offset is not None and not sp.throttle_idle and sp.altitude_m > 0.0:
+        # The autopilot flies the target on its own estimate: shift it by the offset. Not the
+        # runway itself (the flare's end, h_c = 0): that target is the autopilot's cue to land
+        # (the plant's GUIDED flare holds a sink rate once the target is at the runway), and a
+        # shifted 0 would be a hold a few centimetres up that its height loop dives at.
         sp = replace(sp, altitude_m=sp.altitude_m + cs.height_offset.offset_m)
     return cs, ControllerOutput(sp, events)
 
