@@ -234,3 +234,33 @@ def test_closed_loop_a_growing_bank_oscillation_goes_around_before_it_reaches_th
     assert after.series["truth_h"][at_balk] > 8.0
     later = t > ev.time_s + 20.0
     assert later.any() and after.series["truth_h"][later].min() > 10.0  # climbed away
+
+
+def test_the_balk_limit_grows_with_the_height_to_its_cap() -> None:
+    f = WindFeatures(balk_roll_rad=math.radians(4.0), balk_roll_per_m=math.radians(2.0))
+    assert math.degrees(f.balk_limit_rad(0.0)) == pytest.approx(4.0)
+    assert math.degrees(f.balk_limit_rad(-0.3)) == pytest.approx(4.0)  # below the datum
+    assert math.degrees(f.balk_limit_rad(2.5)) == pytest.approx(9.0)
+    assert math.degrees(f.balk_limit_rad(30.0)) == pytest.approx(15.0)  # BALK_ROLL_CAP_RAD
+    flat = WindFeatures(balk_roll_rad=math.radians(4.0))
+    assert flat.balk_limit_rad(30.0) == flat.balk_roll_rad
+    with pytest.raises(GuidanceError, match="balk_roll_per_m"):
+        WindFeatures(balk_roll_per_m=-0.1)
+
+
+def test_with_the_slope_a_wing_down_high_in_the_flare_keeps_landing_and_low_balks(
+        spec: LandingSpec) -> None:
+    # 6 deg at 2.5 m above the flare height: within 4 + 2 * 5.5 deg; the same roll at 0.5 m
+    # is beyond 4 + 2 * 0.5 = 5 deg and goes around.
+    ctrl = LandingController(spec, AircraftLimits(), PatternMode.LL, features=WindFeatures(
+        balk_roll_rad=math.radians(4.0), balk_roll_per_m=math.radians(2.0)))
+    st = _to_flare(ctrl)
+    h_flare = ctrl.pattern.flare.start_altitude_m
+    high = replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(6.0),
+                   position_ned=(st.position_ned[0], st.position_ned[1], -(h_flare + 2.5)))
+    assert not ctrl.update(high).events and ctrl.phase is P.FLARING
+    low = replace(high, time_s=st.time_s + 0.2,
+                  position_ned=(st.position_ned[0] + 5.0, st.position_ned[1], -0.5))
+    out = ctrl.update(low)
+    assert ctrl.phase is P.GO_AROUND
+    assert "roll +6.0 deg beyond 5.0 deg at 0.5 m" in out.events[0].reason

@@ -9,6 +9,9 @@ from dataclasses import dataclass
 from crosswind.guidance.geometry import GuidanceError, require_at_least
 from crosswind.guidance.landing.predict import PredictConfig
 
+BALK_ROLL_CAP_RAD = math.radians(15.0)
+"""The height-grown balk limit stops here (the unstable-approach limit of the tuned set)."""
+
 
 @dataclass(frozen=True, slots=True)
 class WindFeatures:
@@ -46,6 +49,12 @@ class WindFeatures:
         max_crab_rad: raise the approach airspeeds of E, F and G at planning time so that the
         valid wind's crosswind needs no more crab than this (landing/placement.py
         crab_speeds); 0 is off.
+        balk_roll_per_m: with balk_roll_rad, the balk limit grows by this (rad per metre of
+            height above the runway) up to BALK_ROLL_CAP_RAD: the tips clear the runway to
+            ~5 deg on the ground but to ~20 deg a metre up, and the flare starts 3-6 m up,
+            where a 4 deg roll is no danger; 0 is the flat limit. Meant with range_landing
+            (the height from the rangefinder): on a height estimate 1.5-2 m high it would
+            allow the wider limit just above the runway.
         range_landing: after G (short approach and flare), take the height above the runway
         from the downward rangefinder when it has a valid return (AircraftState.
         range_height_m): the offset of the estimated height from it is filtered
@@ -66,6 +75,7 @@ class WindFeatures:
     predict_persist_s: float = 2.0
     predict_margin: float = 0.2
     balk_roll_rad: float = 0.0
+    balk_roll_per_m: float = 0.0
     rollout_s: float = 2.0
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
@@ -78,7 +88,7 @@ class WindFeatures:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
-                     "predict_margin", "glide_min_crosswind_mps"):
+                     "predict_margin", "glide_min_crosswind_mps", "balk_roll_per_m"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
                               ("max_final_glide_rad", 30.0), ("max_crab_rad", 90.0)):
@@ -86,6 +96,11 @@ class WindFeatures:
             if not (math.isfinite(r) and 0.0 <= r < math.radians(top_deg)):
                 raise GuidanceError(f"WindFeatures.{name} must be within [0, {top_deg:g} deg), "
                                     f"got {r!r}")
+
+    def balk_limit_rad(self, height_m: float) -> float:
+        """The balk roll limit at ``height_m`` above the runway (balk_roll_per_m)."""
+        grown = self.balk_roll_rad + self.balk_roll_per_m * max(height_m, 0.0)
+        return min(grown, max(self.balk_roll_rad, BALK_ROLL_CAP_RAD))
 
     @property
     def predict_config(self) -> PredictConfig:
