@@ -143,8 +143,8 @@ def test_decision_log_has_one_record_per_commanded_update(landing: Landing) -> N
     assert phases == ["pattern", "approach", "land_no_return", "short_approach", "flaring",
                       "taxi"]
     assert all(b["t"] > a["t"] for a, b in itertools.pairwise(records))
-    keys = {"t", "phase", "leg", "n", "e", "h", "airspeed", "course", "cmd_course", "cmd_alt",
-            "cmd_airspeed", "xtrack", "alt_err", "aspd_err", "sent", "events"}
+    keys = {"t", "phase", "leg", "n", "e", "h", "h_range", "airspeed", "course", "cmd_course",
+            "cmd_alt", "cmd_airspeed", "xtrack", "alt_err", "aspd_err", "sent", "events"}
     assert all(set(r) == keys for r in records)
 
 
