@@ -44,7 +44,7 @@ RTL, MANUAL = 11, 0
 #: The streams the daemon asks for (daemon.py _open); a rebooted autopilot forgets them all.
 RATE_MESSAGES = {message_id(n) for n in ("GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD",
                                          "EXTENDED_SYS_STATE", "WIND", "HOME_POSITION",
-                                         "SYSTEM_TIME")}
+                                         "SYSTEM_TIME", "DISTANCE_SENSOR")}
 AFTER_G = {"go_around", "land_no_return", "short_approach", "flaring", "hand_back"}
 
 
