@@ -264,3 +264,7 @@ def test_with_the_slope_a_wing_down_high_in_the_flare_keeps_landing_and_low_balk
     out = ctrl.update(low)
     assert ctrl.phase is P.GO_AROUND
     assert "roll +6.0 deg beyond 5.0 deg at 0.5 m" in out.events[0].reason
+
+
+def test_the_slope_alone_is_no_balk() -> None:
+    assert WindFeatures(balk_roll_per_m=math.radians(2.0)).balk_limit_rad(3.0) == 0.0

@@ -318,7 +318,7 @@ def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState
     # height on the short approach the (wider) unstable-approach limit applies.
     flaring = cs.machine.phase is LandingPhase.FLARING
     if flaring or h <= config.pattern.flare.start_altitude_m:
-        limit, where = (f.balk_limit_rad(h) if f.balk_roll_rad else 0.0), ""
+        limit, where = f.balk_limit_rad(h), ""
     else:
         limit, where = f.unstable_roll_rad, " on the short approach"
     if not limit or abs(aircraft.roll_rad) <= limit:

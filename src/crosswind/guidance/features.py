@@ -50,11 +50,10 @@ class WindFeatures:
         valid wind's crosswind needs no more crab than this (landing/placement.py
         crab_speeds); 0 is off.
         balk_roll_per_m: with balk_roll_rad, the balk limit grows by this (rad per metre of
-            height above the runway) up to BALK_ROLL_CAP_RAD: the tips clear the runway to
-            ~5 deg on the ground but to ~20 deg a metre up, and the flare starts 3-6 m up,
-            where a 4 deg roll is no danger; 0 is the flat limit. Meant with range_landing
-            (the height from the rangefinder): on a height estimate 1.5-2 m high it would
-            allow the wider limit just above the runway.
+        height above the runway) up to BALK_ROLL_CAP_RAD: the tips clear the runway to ~5 deg
+        on the ground but to ~20 deg a metre up, and the flare starts 3-6 m up; 0 is the flat
+        limit. Meant with range_landing (the height from the rangefinder): on a height
+        estimate 1.5-2 m high it would allow the wider limit just above the runway.
         range_landing: after G (short approach and flare), take the height above the runway
         from the downward rangefinder when it has a valid return (AircraftState.
         range_height_m): the offset of the estimated height from it is filtered
@@ -98,7 +97,10 @@ class WindFeatures:
                                     f"got {r!r}")
 
     def balk_limit_rad(self, height_m: float) -> float:
-        """The balk roll limit at ``height_m`` above the runway (balk_roll_per_m)."""
+        """The balk roll limit at ``height_m`` above the runway (balk_roll_per_m); 0 (no
+        balk) while balk_roll_rad is off."""
+        if not self.balk_roll_rad:
+            return 0.0
         grown = self.balk_roll_rad + self.balk_roll_per_m * max(height_m, 0.0)
         return min(grown, max(self.balk_roll_rad, BALK_ROLL_CAP_RAD))
 

@@ -7,11 +7,13 @@ error grows with the flight: the bundled plant's barometer drifts by ~0.8 m (Gau
 estimate 1.5-2 m above the truth (docs/campaigns.md, third and fourth rounds). With
 ``WindFeatures.range_landing`` the controller keeps the offset of the estimated height above
 the rangefinder's, low-pass filtered over RANGE_TAU_S, from the window at G to touchdown; the
-flare and balk decisions use the estimate minus the offset and the height commands get the
-offset added, so the autopilot's own loop flies the corrected profile (ArduPlane corrects its
-landing height the same way with RNGFND_LANDING). The offset starts at 0 and is filtered, so
-the command never steps when the return first appears; a return with no believable offset
-(RANGE_MAX_OFFSET_M) is ignored, and without a return the last offset is held.
+flare and balk decisions use the estimate minus the offset and the height commands above the
+runway get the offset added, so the autopilot's own loop flies the corrected profile
+(ArduPlane corrects its landing height the same way with RNGFND_LANDING); the runway target at
+the flare's end stays the runway, the autopilot's cue to land (controller.step). The offset
+starts at 0 and is filtered, so the command never steps when the return first appears; a
+return with no believable offset (RANGE_MAX_OFFSET_M) is ignored, and without a return the
+last offset is held.
 """
 
 from __future__ import annotations
