@@ -84,6 +84,10 @@ def test_a_downward_rangefinder_gives_the_tilt_corrected_height_while_fresh() ->
     assert s.range_height_m == pytest.approx(5.0 * math.cos(0.1) * math.cos(0.02))
     # Older than RANGE_MAX_AGE_S (0.5 s): no longer used.
     assert a.on_global_position_int(_gpi(1600, 7.8, 0, 555)).range_height_m is None
+    # A return stamped a little after the position (sent after the estimate) still counts.
+    a.on_distance_sensor(_range(1720, 400))
+    s = a.on_global_position_int(_gpi(1700, 10.4, 0, 555))
+    assert s.range_height_m == pytest.approx(4.0 * math.cos(0.1) * math.cos(0.02))
 
 
 @pytest.mark.parametrize("reading", [

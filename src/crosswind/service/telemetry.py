@@ -21,8 +21,8 @@ from crosswind.service.geodesy import GeodesyError, LocalFrame
 MAV_LANDED_STATE_ON_GROUND = 1
 MAV_SENSOR_ROTATION_PITCH_270 = 25  # facing down
 RANGE_MAX_AGE_S = 0.5
-"""A rangefinder return older than this (autopilot time) is not used: the aircraft sinks
-~0.5 m in that time on the glide."""
+"""A rangefinder return further than this from the position's time (autopilot time) is not
+used: the aircraft sinks ~0.5 m in that time on the glide."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,7 +85,9 @@ class TelemetryAssembler:
         self.range_time_s = msg.time_boot_ms / 1000.0
 
     def _range_height(self, t: float) -> float | None:
-        if self.range_m is None or not 0.0 <= t - self.range_time_s <= RANGE_MAX_AGE_S:
+        # Either order: the autopilot stamps a position with its estimate's time and a
+        # DISTANCE_SENSOR when sent, so the return may be a few milliseconds the newer.
+        if self.range_m is None or abs(t - self.range_time_s) > RANGE_MAX_AGE_S:
             return None
         return height_from_range(self.range_m, self.roll_rad, self.pitch_rad)
 
