@@ -177,8 +177,13 @@ class DaemonProc(Proc):
         return sorted((self.state_dir / "logs").glob(pattern))
 
     def decisions(self, path: Path | None = None) -> list[dict[str, Any]]:
+        """The complete records of a decisions file the daemon may still be writing: a last
+        line without its newline is a record being written, not a broken one."""
         path = path or self.logs("decisions-*.jsonl")[-1]
-        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        text = path.read_text()
+        if not text.endswith("\n"):
+            text = text[:text.rfind("\n") + 1]
+        return [json.loads(line) for line in text.splitlines() if line.strip()]
 
 
 class Rig:
