@@ -161,7 +161,7 @@ def make_config(
                              acceptance_radius_m=acceptance_radius_m)
 
     pattern = None
-    if glide_applies(spec, f, w):
+    if _glide_applies(spec, f, w):
         try:
             pattern = plan(shallow_final(spec, f.max_final_glide_rad))
         except GuidanceError:
@@ -174,14 +174,14 @@ def make_config(
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad, features=f)
 
 
-def glide_applies(spec: LandingSpec, f: WindFeatures, wind: WindEstimate | None) -> bool:
+def _glide_applies(spec: LandingSpec, f: WindFeatures, w: WindEstimate | None) -> bool:
     """Whether make_config flies the shallow final: the glide limit is on and, with a crosswind
-    threshold, a valid ``wind`` blows at least that hard across the runway."""
+    threshold, the valid estimate ``w`` (already ``usable``) blows at least that hard across
+    the runway."""
     if f.max_final_glide_rad <= 0.0:
         return False
     if f.glide_min_crosswind_mps <= 0.0:
         return True
-    w = usable(wind)
     return w is not None and abs(crosswind_right_mps(spec, w)) >= f.glide_min_crosswind_mps
 
 
