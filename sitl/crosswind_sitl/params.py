@@ -145,6 +145,20 @@ class AircraftParams:
 
 
 @dataclass(frozen=True, slots=True)
+class TurbulenceScale:
+    """Per-axis factors on the Dryden gusts (1: MIL-F-8785C as is). For sensitivity studies:
+    which gust axis a result depends on (e.g. p 0: no roll gust). The noise streams are drawn
+    the same whatever the factors, so a scaled run keeps the other axes' realisation."""
+
+    u: float = _num(1.0, ge=0.0, le=5.0)
+    v: float = _num(1.0, ge=0.0, le=5.0)
+    w: float = _num(1.0, ge=0.0, le=5.0)
+    p: float = _num(1.0, ge=0.0, le=5.0)
+    q: float = _num(1.0, ge=0.0, le=5.0)
+    r: float = _num(1.0, ge=0.0, le=5.0)
+
+
+@dataclass(frozen=True, slots=True)
 class WindParams:
     """Steady wind (direction it blows FROM, clockwise from north), Dryden, discrete gust."""
 
@@ -158,6 +172,7 @@ class WindParams:
     gust_n_mps: float = _num(0.0)
     gust_e_mps: float = _num(0.0)
     gust_d_mps: float = _num(0.0)
+    turbulence_scale: TurbulenceScale = field(default_factory=TurbulenceScale)
 
     @property
     def direction_from_rad(self) -> float:
@@ -247,6 +262,6 @@ def load_wind_params(mapping: Any, source: str = "wind.yaml") -> WindParams:
 
 __all__ = [
     "AeroCoefficients", "AircraftParams", "CrashLimits", "GroundParams", "MassProperties",
-    "PropulsionParams", "RunwayParams", "SitlConfigError", "WindParams",
+    "PropulsionParams", "RunwayParams", "SitlConfigError", "TurbulenceScale", "WindParams",
     "load_aircraft_params", "load_dataclass", "load_wind_params",
 ]

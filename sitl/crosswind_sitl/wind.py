@@ -14,6 +14,9 @@ ADD to the body rates the aero sees (a gust gradient acts like a body rotation).
 Turbulence axes follow MIL-F-8785C low altitude: u along the mean wind, v to its right, w down;
 r_g uses v_g, exact when flying along the wind axis (an approximation across it).
 Deterministic under the seed: one numpy Generator per axis, spawned from the seed.
+``turbulence_scale`` (wind.yaml; 1 on every axis) multiplies each gust after it is drawn, q_g
+and r_g from the unscaled w_g and v_g, so that a sensitivity study can remove one axis and
+keep the others' realisation.
 """
 
 from __future__ import annotations
@@ -202,6 +205,8 @@ class WindModel:
         pg = qg = rg = 0.0
         if self._w20 > 0.0:
             ug, vg, wg, pg, qg, rg = self._turbulence(inputs, dt)
+            k = self._params.turbulence_scale
+            ug, vg, wg, pg, qg, rg = ug * k.u, vg * k.v, wg * k.w, pg * k.p, qg * k.q, rg * k.r
             to = self._dir_from + math.pi
             cn, ce = math.cos(to), math.sin(to)
             gn, ge, gd = ug * cn - vg * ce, ug * ce + vg * cn, wg

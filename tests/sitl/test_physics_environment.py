@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from crosswind_sitl.atmosphere import density, isa
-from crosswind_sitl.params import WindParams
+from crosswind_sitl.params import SitlConfigError, TurbulenceScale, WindParams, load_wind_params
 from crosswind_sitl.wind import WindInputs, WindModel, dryden_scales
 
 KT = 0.514444
@@ -63,9 +63,11 @@ def test_dryden_high_altitude_uses_1750_ft_and_the_fig7_table() -> None:
     assert dryden_scales(1000 * 0.3048, LIGHT_W20).L_w < mid.L_w < 533.4
 
 
-def _series(seed: int, n: int, dt: float, h: float = 50.0, v: float = 13.0) -> np.ndarray:
+def _series(seed: int, n: int, dt: float, h: float = 50.0, v: float = 13.0,
+            scale: TurbulenceScale | None = None) -> np.ndarray:
     wm = WindModel(WindParams(speed_mps=3.0, direction_from_deg=270.0, turbulence=True,
-                              w20_mps=LIGHT_W20), seed=seed)
+                              w20_mps=LIGHT_W20,
+                              turbulence_scale=scale or TurbulenceScale()), seed=seed)
     out = np.empty((n, 6))
     for i in range(n):
         s = wm.update(WindInputs(h, v, i * dt), dt)
@@ -92,6 +94,29 @@ def test_same_seed_gives_identical_series_and_another_seed_does_not() -> None:
     a, b, c = _series(3, 500, 0.02), _series(3, 500, 0.02), _series(4, 500, 0.02)
     assert np.array_equal(a, b)
     assert not np.allclose(a, c)
+
+
+def test_turbulence_scale_removes_one_axis_and_keeps_the_others_realisation() -> None:
+    base = _series(3, 500, 0.02, h=15.0)
+    no_roll = _series(3, 500, 0.02, h=15.0, scale=TurbulenceScale(p=0.0))
+    assert np.all(no_roll[:, 3] == 0.0) and np.std(base[:, 3]) > 0.01
+    # Every other axis is the same draw, gust for gust.
+    assert np.array_equal(no_roll[:, [0, 1, 2, 4, 5]], base[:, [0, 1, 2, 4, 5]])
+    # A factor scales its axis only: v_g (south, wind from the west) and r_g from the unscaled v_g.
+    double_v = _series(3, 500, 0.02, h=15.0, scale=TurbulenceScale(v=2.0))
+    steady_n = 0.0  # a westerly has no north component
+    assert double_v[:, 0] - steady_n == pytest.approx(2.0 * (base[:, 0] - steady_n), abs=1e-12)
+    assert np.array_equal(double_v[:, 5], base[:, 5])
+
+
+@pytest.mark.parametrize(("mapping", "message"), [
+    ({"turbulence_scale": {"x": 0.0}}, r"turbulence_scale: unknown key\(s\) x"),
+    ({"turbulence_scale": {"p": -1.0}}, r"turbulence_scale\.p: must be >= 0"),
+    ({"turbulence_scale": 0.5}, r"turbulence_scale: must be a mapping"),
+])
+def test_a_bad_turbulence_scale_names_the_key(mapping: dict[str, object], message: str) -> None:
+    with pytest.raises(SitlConfigError, match=message):
+        load_wind_params(mapping)
 
 
 def test_turbulence_can_be_switched_on_and_off_live() -> None:

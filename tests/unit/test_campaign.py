@@ -20,6 +20,7 @@ from crosswind.sim.campaign import (
     build_scenario,
     parse_crosswinds,
     parse_parameters,
+    parse_plant,
     read_results,
     run_campaign,
     run_seed,
@@ -306,3 +307,58 @@ def test_an_unknown_or_out_of_range_set_is_refused_before_flying(tmp_path: pathl
         with pytest.raises(CampaignError, match=r"--set: .*" + message):
             run_campaign(spec, tmp_path / "s", quiet=True)
         assert not (tmp_path / "s" / "results.jsonl").exists()
+
+
+# --- --plant: airframe and sensitivity variants --------------------------------------------------
+
+
+def test_plant_overrides_reach_the_simulator_and_the_manifest() -> None:
+    from crosswind.sim.runner import make_simulator, prepare_landing
+
+    plant = parse_plant(["autopilot.params.DIFF_THR_MAX=0.4", "wind.turbulence_scale.p = 0"])
+    assert plant == (("autopilot.params.DIFF_THR_MAX", 0.4), ("wind.turbulence_scale.p", 0.0))
+    spec = CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1, duration_s=SHORT_S,
+                        plant=plant)
+    (task,) = spec.tasks()
+    scenario, _ = build_scenario(task)
+    sim = make_simulator(scenario, prepare_landing(scenario))
+    assert sim.autopilot.params["DIFF_THR_MAX"] == 0.4
+    assert sim.config.wind.turbulence_scale.p == 0.0 and sim.config.wind.turbulence_scale.v == 1
+    # The scenario's own wind still decides speed and turbulence.
+    assert sim.config.wind.speed_mps == 2.0 and sim.config.wind.w20_mps == 2.0
+    assert spec.manifest()["plant"] == {"autopilot.params.DIFF_THR_MAX": 0.4,
+                                        "wind.turbulence_scale.p": 0.0}
+    assert "plant" not in CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1).manifest()
+
+
+@pytest.mark.parametrize(("item", "message"), [
+    ("DIFF_THR_MAX=0.4", "must be KEY=VALUE with a dotted KEY"),
+    ("autopilot.params.DIFF_THR_MAX", "must be KEY=VALUE"),
+    ("autopilot..DIFF_THR_MAX=1", "must be KEY=VALUE"),
+    ("autopilot.params.DIFF_THR_MAX=much", "the value must be a number or true / false"),
+    ("autopilot.params.DIFF_THR_MAX=inf", "the value must be finite"),
+    ("wind.speed_mps=3", r"wind\.speed_mps: set by the scenario"),
+    ("wind.gust_e_mps=3", r"wind\.gust_e_mps: set by the scenario \(wind\.gust\)"),
+    ("initial.course_deg=3", r"initial: set by the scenario"),
+])
+def test_a_malformed_or_scenario_owned_plant_key_is_refused(item: str, message: str) -> None:
+    with pytest.raises(CampaignError, match=r"--plant: .*" + message):
+        parse_plant([item])
+
+
+def test_overlapping_plant_keys_are_refused() -> None:
+    with pytest.raises(CampaignError, match="overlaps"):
+        parse_plant(["wind.turbulence_scale=1", "wind.turbulence_scale.p=0"])
+
+
+@pytest.mark.parametrize(("item", "message"), [
+    ("autopilot.params.NOPE=1", "unknown autopilot parameter 'NOPE'"),
+    ("autopilot.params.DIFF_THR_MAX=0.9", r"DIFF_THR_MAX must be within \[0\.0, 0\.5\]"),
+    ("wind.turbulence_scale.x=0", r"turbulence_scale: unknown key\(s\) x"),
+])
+def test_an_unknown_or_out_of_range_plant_value_is_refused_before_flying(
+        tmp_path: pathlib.Path, item: str, message: str) -> None:
+    spec = CampaignSpec(modes=("ll",), crosswinds_mps=(2.0,), runs=1, plant=parse_plant([item]))
+    with pytest.raises(CampaignError, match=r"--plant: .*" + message):
+        run_campaign(spec, tmp_path / "p", quiet=True)
+    assert not (tmp_path / "p" / "results.jsonl").exists()

@@ -157,3 +157,38 @@ def test_bad_parameters_are_named(tmp_path: pathlib.Path, params: str, field: st
     with pytest.raises(ScenarioError) as err:
         load_scenario(p)
     assert str(err.value).startswith(f"{p}: {field}: ") and why in str(err.value)
+
+
+def test_plant_overrides_of_a_scenario_reach_the_plant(tmp_path: pathlib.Path) -> None:
+    from crosswind.sim.runner import make_simulator, prepare_landing
+
+    s = load_scenario(_write(tmp_path, GOOD + "plant_overrides:\n"
+                             "  autopilot: {params: {DIFF_THR_MAX: 0.3}}\n"
+                             "  wind: {turbulence_scale: {p: 0.5}}\n"))
+    sim = make_simulator(s, prepare_landing(s))
+    assert sim.autopilot.params["DIFF_THR_MAX"] == 0.3
+    assert sim.config.wind.turbulence_scale.p == 0.5
+    assert sim.config.wind.speed_mps == 3.0  # the scenario's wind is untouched
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ("plant_overrides: 3\n", r"plant_overrides: 3: must be a mapping"),
+    ("plant_overrides: {wind: {direction_from_deg: 90}}\n",
+     r"plant_overrides: wind\.direction_from_deg: set by the scenario"),
+    ("plant_overrides: {aircraft: {runway: {length_m: 900}}}\n",
+     r"plant_overrides: aircraft\.runway: set by the scenario \(the landing file's runway\)"),
+])
+def test_bad_plant_overrides_name_file_and_key(tmp_path: pathlib.Path, overrides: str,
+                                               message: str) -> None:
+    with pytest.raises(ScenarioError, match=r"s\.yaml: " + message):
+        load_scenario(_write(tmp_path, GOOD + overrides))
+
+
+def test_a_plant_override_unknown_to_the_plant_is_named_when_the_plant_is_built(
+        tmp_path: pathlib.Path) -> None:
+    from crosswind.sim.runner import make_simulator, prepare_landing
+
+    s = load_scenario(_write(tmp_path, GOOD + "plant_overrides: {wind: {turbulence_scale: "
+                             "{roll: 0}}}\n"))
+    with pytest.raises(ScenarioError, match=r"plant: wind\.yaml: turbulence_scale: unknown"):
+        make_simulator(s, prepare_landing(s))

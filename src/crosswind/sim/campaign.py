@@ -13,11 +13,17 @@ the start at A +- 20 m north and east, course +- 15 deg.
 
 Every finished run is appended to DIR/results.jsonl as one JSON line and flushed, so an
 interrupted campaign loses at most the runs in flight; ``resume`` skips the keys already there.
-DIR/campaign.json pins what must not change between resumed parts (seed, field, duration).
+DIR/campaign.json pins what must not change between resumed parts (seed, field, duration,
+--set parameters, --plant overrides).
+
+``--plant`` changes the plant, not crosswind: an airframe variant or a sensitivity study (which
+gust axis, how much differential thrust), never a result to compare with the targets as if
+it were the aircraft.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -27,14 +33,20 @@ import os
 import pathlib
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import IO, Any
 
 import numpy as np
 
-from crosswind.sim.scenario import MODES, Scenario, load_scenario
+from crosswind.sim.scenario import (
+    MODES,
+    Scenario,
+    ScenarioError,
+    check_plant_overrides,
+    load_scenario,
+)
 
 REPO = pathlib.Path(__file__).resolve().parents[3]
 LANDING_SCENARIO = REPO / "config" / "scenarios" / "demo_ll_3ms.yaml"
@@ -47,6 +59,9 @@ second attempt: the campaign measures the first approach."""
 WIND_DIRECTION_SPREAD_DEG = 20.0
 START_POSITION_SPREAD_M = 20.0
 START_COURSE_SPREAD_DEG = 15.0
+
+PlantValue = float | bool
+"""A --plant value: a number or a switch (the plant's configuration holds nothing else)."""
 
 RESULTS = "results.jsonl"
 MANIFEST = "campaign.json"
@@ -68,6 +83,7 @@ class CampaignSpec:
     field: bool = False
     duration_s: float | None = None
     parameters: tuple[tuple[str, float], ...] = ()  # CW_* over the scenario's (--set)
+    plant: tuple[tuple[str, PlantValue], ...] = ()  # dotted keys over the plant's (--plant)
 
     def __post_init__(self) -> None:
         if not self.modes:
@@ -100,6 +116,8 @@ class CampaignSpec:
                              "duration_s": self.duration_s, "scenario": self.scenario_path.name}
         if self.parameters:  # absent when none: manifests written before --set still resume
             m["parameters"] = dict(self.parameters)
+        if self.plant:
+            m["plant"] = dict(self.plant)
         return m
 
     def tasks(self) -> list[RunTask]:
@@ -110,7 +128,8 @@ class CampaignSpec:
             for i in range(self.runs):
                 s = run_seed(self.seed, cond, i)
                 out += [RunTask(str(self.scenario_path), m, w, i, s, self.field,
-                                self.duration_s, self.parameters) for m in self.modes]
+                                self.duration_s, self.parameters, self.plant)
+                        for m in self.modes]
         return out
 
 
@@ -138,6 +157,7 @@ class RunTask:
     field: bool
     duration_s: float | None
     parameters: tuple[tuple[str, float], ...] = ()
+    plant: tuple[tuple[str, PlantValue], ...] = ()
 
     @property
     def key(self) -> str:
@@ -191,8 +211,22 @@ def build_scenario(task: RunTask) -> tuple[Scenario, Draws]:
                                     course_deg=d.course_deg),
         duration_s=duration,
         parameters={**s.parameters, **dict(task.parameters)},
+        plant_overrides=nest_plant(task.plant, s.plant_overrides),
     )
     return s, d
+
+
+def nest_plant(dotted: Sequence[tuple[str, PlantValue]],
+               base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``("autopilot.params.DIFF_THR_MAX", 0.4)`` pairs as nested mappings over ``base``."""
+    out: dict[str, Any] = copy.deepcopy(dict(base or {}))
+    for key, value in dotted:
+        *parents, leaf = key.split(".")
+        node = out
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[leaf] = value
+    return out
 
 
 def run_one(task: RunTask) -> dict[str, Any]:
@@ -249,6 +283,20 @@ def check_plannable(spec: CampaignSpec) -> None:
             raise CampaignError(f"--modes: {t.mode!r}: cannot plan at "
                                 f"{condition_name(t.crosswind_mps, t.field)}: {exc}; leave the "
                                 "mode out (auto picks a feasible case)") from None
+        if spec.plant and len(seen) == 1:
+            _check_plant(scenario, landing)
+
+
+def _check_plant(scenario: Scenario, landing: Any) -> None:
+    """--plant keys and values against the plant's own loader, before anything is flown."""
+    from crosswind.sim.runner import plant_documents
+    from crosswind_sitl.params import SitlConfigError
+    from crosswind_sitl.simulator import SimConfig
+
+    try:
+        SimConfig.from_mapping(plant_documents(scenario, landing))
+    except (SitlConfigError, ScenarioError) as exc:
+        raise CampaignError(f"--plant: {exc}") from None
 
 
 # --- the results file ---------------------------------------------------------------------------
@@ -423,6 +471,41 @@ def parse_parameters(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
     return tuple(sorted(out.items()))
 
 
+def parse_plant(items: Sequence[str]) -> tuple[tuple[str, PlantValue], ...]:
+    """``--plant KEY=VALUE`` options: a dotted key into the plant's configuration (the file's
+    name first: aircraft, wind, autopilot, sensors, estimator, ...) and a number or true /
+    false, e.g. autopilot.params.DIFF_THR_MAX=0.4 or wind.turbulence_scale.p=0. Whether the
+    key exists is checked against the plant's configuration before anything is flown."""
+    out: dict[str, PlantValue] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        parts = key.split(".")
+        bad = CampaignError(f"--plant: {item!r}: must be KEY=VALUE with a dotted KEY, e.g. "
+                            "autopilot.params.DIFF_THR_MAX=0.4")
+        if not sep or len(parts) < 2 or not all(p.strip() == p and p for p in parts):
+            raise bad
+        value: PlantValue
+        if text.strip().lower() in ("true", "false"):
+            value = text.strip().lower() == "true"
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                raise CampaignError(f"--plant: {item!r}: the value must be a number or true / "
+                                    "false") from None
+            if not math.isfinite(value):
+                raise CampaignError(f"--plant: {item!r}: the value must be finite")
+        if any(k != key and (k.startswith(key + ".") or key.startswith(k + ".")) for k in out):
+            raise CampaignError(f"--plant: {key}: overlaps another --plant key")
+        out[key] = value
+    try:
+        check_plant_overrides(nest_plant(tuple(out.items())))
+    except ScenarioError as exc:
+        raise CampaignError(f"--plant: {exc}") from None
+    return tuple(sorted(out.items()))
+
+
 def parse_crosswinds(text: str) -> tuple[float, ...]:
     """'0:6:1' (start:stop:step, stop included), '3' or '0,3,5.5' -> speeds in m/s."""
     bad = CampaignError(f"--crosswind: {text!r}: must be start:stop:step, a speed or a comma "
@@ -445,5 +528,5 @@ def parse_crosswinds(text: str) -> tuple[float, ...]:
 
 __all__ = ["DEFAULT_DURATION_S", "CampaignError", "CampaignSpec", "Draws", "ProgressBar",
            "RunTask", "build_scenario", "check_plannable", "condition_name", "draw",
-           "parse_crosswinds", "read_results", "run_campaign", "run_key", "run_one", "run_seed",
-           "sort_key"]
+           "nest_plant", "parse_crosswinds", "parse_plant", "read_results", "run_campaign",
+           "run_key", "run_one", "run_seed", "sort_key"]

@@ -42,6 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a CW_* parameter for every run, e.g. --set CW_BALK_ROLL=4 "
                              "(repeatable; recorded in the campaign's settings)")
+    parser.add_argument("--plant", action="append", default=[], metavar="KEY=VALUE",
+                        help="a plant configuration value for every run, a dotted key into "
+                             "config/sitl, e.g. --plant wind.turbulence_scale.p=0 or --plant "
+                             "autopilot.params.DIFF_THR_MAX=0.4 (repeatable; recorded; a "
+                             "sensitivity study, not the aircraft)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--doc", metavar="MD", default=None,
                         help="also (re)write this campaign's section of a markdown file "
@@ -55,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         CampaignSpec,
         parse_crosswinds,
         parse_parameters,
+        parse_plant,
         run_campaign,
     )
     from crosswind.sim.campaign_summary import markdown_table, summarise, write_summary
@@ -68,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         spec = CampaignSpec(
             modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()),
             crosswinds_mps=winds, runs=args.runs, seed=args.seed, field=args.field,
-            duration_s=args.duration, parameters=parse_parameters(args.set))
+            duration_s=args.duration, parameters=parse_parameters(args.set),
+            plant=parse_plant(args.plant))
         records = run_campaign(spec, args.out, workers=args.workers, resume=args.resume,
                                quiet=args.quiet)
     except (CampaignError, ScenarioError) as exc:
@@ -96,6 +103,8 @@ def _command(args: argparse.Namespace, spec: CampaignSpec) -> str:
     parts += ["--field"] if spec.field else []
     parts += [f"--duration {spec.duration_s:g}"] if spec.duration_s is not None else []
     parts += [f"--set {k}={v:g}" for k, v in spec.parameters]
+    parts += [f"--plant {k}={str(v).lower() if isinstance(v, bool) else format(v, 'g')}"
+              for k, v in spec.plant]
     parts += [f"--seed {spec.seed}", f"--workers {args.workers}", f"--out {args.out}",
               f"--doc {args.doc}"]
     return " ".join(parts)

@@ -37,7 +37,7 @@ from crosswind.service.setpoints import (
     EncoderConfig,
     SetpointEncoder,
 )
-from crosswind.sim.scenario import Scenario, ScenarioError, adapt_spec
+from crosswind.sim.scenario import Scenario, ScenarioError, adapt_spec, merge_plant_overrides
 from crosswind_sitl.simulator import SimConfig, Simulator, load_documents
 
 GUIDED = 15
@@ -205,6 +205,7 @@ def plant_documents(scenario: Scenario, landing: LoadedLanding) -> dict[str, Any
                           "heading_deg": math.degrees(rw.heading_rad), "length_m": rw.length_m,
                           "width_m": rw.width_m}
     doc["aircraft"] = aircraft
+    merge_plant_overrides(doc, scenario.plant_overrides)
     return doc
 
 

@@ -90,6 +90,9 @@ class Scenario:
     site: Site = field(default_factory=Site)
     description: str = ""
     parameters: Mapping[str, float] = field(default_factory=dict)  # CW_* over the defaults
+    # Plant configuration over the plant directory's, as nested mappings (plant_overrides:),
+    # e.g. {"autopilot": {"params": {"DIFF_THR_MAX": 0.4}}}: an airframe or sensitivity variant.
+    plant_overrides: Mapping[str, Any] = field(default_factory=dict)
 
     def with_overrides(self, *, mode: str | None = None, seed: int | None = None,
                        wind_mps: float | None = None) -> Scenario:
@@ -177,7 +180,7 @@ class _Reader:
 
 TOP_KEYS = {"name", "description", "landing", "aircraft", "plant", "mode", "wind",
             "sensor_noise", "seed", "initial", "duration_s", "telemetry_rate_hz", "site",
-            "parameters"}
+            "parameters", "plant_overrides"}
 
 
 def load_scenario(path: str | pathlib.Path) -> Scenario:
@@ -249,6 +252,14 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
         if key == "CW_PAT_MODE":
             raise r.fail("parameters.CW_PAT_MODE", raw_params[key], "set mode: instead")
         params[key] = r.number(raw_params, "parameters.", key, None)
+    overrides = data.get("plant_overrides") or {}
+    if not isinstance(overrides, Mapping):
+        raise r.fail("plant_overrides", overrides, "must be a mapping over the plant's files "
+                     "(aircraft, wind, autopilot, sensors, estimator, ...)")
+    try:
+        check_plant_overrides(overrides)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{p}: plant_overrides: {exc}") from None
     name = data.get("name", p.stem)
     if not isinstance(name, str) or not name:
         raise r.fail("name", name, "must be a non-empty string")
@@ -268,8 +279,56 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
         site=site,
         description=str(data.get("description", "")),
         parameters=params,
+        plant_overrides=dict(overrides),
     )
 
 
-__all__ = ["MODES", "Gust", "InitialState", "Scenario", "ScenarioError", "Site", "Wind",
-           "adapt_spec", "load_scenario"]
+# The plant configuration a scenario owns (plant_documents writes it from the scenario's own
+# fields): an override would silently lose to, or silently change, what the scenario says.
+SCENARIO_OWNED = {
+    "home": "the landing file's origin", "initial": "the scenario's initial:",
+    "wind.speed_mps": "wind.speed_mps", "wind.direction_from_deg": "wind.direction_from_deg",
+    "wind.turbulence": "wind.turbulence_w20_mps", "wind.w20_mps": "wind.turbulence_w20_mps",
+    "aircraft.runway": "the landing file's runway",
+}
+
+
+def check_plant_overrides(overrides: Mapping[str, Any], path: str = "") -> None:
+    """Plant overrides must be mappings of names down to values and leave alone what the
+    scenario owns (SCENARIO_OWNED, and the wind's gust_*: wind.gust); whether a name exists
+    is the plant's loader's check."""
+    for key, value in overrides.items():
+        if not isinstance(key, str) or not key:
+            raise ScenarioError(f"{path or '(top)'}: {key!r}: a key must be a name")
+        where = f"{path}.{key}" if path else key
+        owner = SCENARIO_OWNED.get(where) or (
+            "wind.gust" if path == "wind" and key.startswith("gust") else None)
+        if owner is not None:
+            raise ScenarioError(f"{where}: set by the scenario ({owner}), not a plant override")
+        if isinstance(value, Mapping):
+            check_plant_overrides(value, where)
+
+
+def merge_plant_overrides(doc: dict[str, Any], overrides: Mapping[str, Any],
+                          path: str = "") -> None:
+    """Merge ``overrides`` into the plant's configuration mapping ``doc`` in place."""
+    for key, value in overrides.items():
+        where = f"{path}.{key}" if path else key
+        if isinstance(value, Mapping):
+            current = doc.get(key)
+            if current is None:
+                current = doc[key] = {}
+            elif not isinstance(current, dict):
+                raise ScenarioError(f"plant_overrides: {where}: is a value in the plant's "
+                                    f"configuration ({current!r}), not a mapping")
+            merge_plant_overrides(current, value, where)
+        else:
+            if isinstance(doc.get(key), dict):
+                raise ScenarioError(f"plant_overrides: {where}: is a mapping in the plant's "
+                                    f"configuration, got {value!r}")
+            doc[key] = value
+
+
+__all__ = ["MODES", "SCENARIO_OWNED", "Gust", "InitialState", "Scenario", "ScenarioError",
+           "Site", "Wind", "adapt_spec", "check_plant_overrides", "load_scenario",
+           "merge_plant_overrides"]
