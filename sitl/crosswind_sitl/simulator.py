@@ -142,18 +142,22 @@ def load_documents(config_dir: Path) -> dict[str, Any]:
 
 
 def merge_overrides(base: Mapping[str, Any], overrides: Mapping[str, Any],
-                    path: str = "") -> dict[str, Any]:
+                    path: str = "", *, new_keys: bool = False) -> dict[str, Any]:
     """``base`` with ``overrides`` merged in, mapping by mapping. Every override key must exist
-    in ``base`` (a typo would otherwise be silently ignored): the error names the key path."""
+    in ``base`` (a typo would otherwise be silently ignored): the error names the key path.
+    ``new_keys`` lets an override add a key the files leave at its default (an autopilot
+    parameter not in autopilot.yaml); the section loaders then check that it is known."""
     out = copy.deepcopy(dict(base))
     for key, value in overrides.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in out:
-            raise SitlConfigError(f"overrides: {where}: unknown key")
+            if not new_keys:
+                raise SitlConfigError(f"overrides: {where}: unknown key")
+            out[key] = {} if isinstance(value, Mapping) else None
         if isinstance(value, Mapping):
             if not isinstance(out[key], Mapping):
                 raise SitlConfigError(f"overrides: {where}: is a value, not a mapping")
-            out[key] = merge_overrides(out[key], value, where)
+            out[key] = merge_overrides(out[key], value, where, new_keys=new_keys)
         else:
             if isinstance(out[key], Mapping):
                 raise SitlConfigError(f"overrides: {where}: is a mapping, got {value!r}")

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from crosswind_sitl.params import SitlConfigError
-from crosswind_sitl.simulator import SimConfig, Simulator
+from crosswind_sitl.simulator import SimConfig, Simulator, load_documents, merge_overrides
 from crosswind_sitl.types import EstimatedState, TruthState
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "sitl"
@@ -40,6 +40,20 @@ def test_overrides_merge_into_nested_sections() -> None:
     assert cfg.sensors.gps.latency_s == 0.15  # the rest of the section is kept
     assert cfg.physics_dt_s == 0.01
     assert cfg.initial.airspeed_mps == 12.0
+
+
+def test_new_keys_may_add_what_the_files_leave_at_default_and_the_loader_still_checks() -> None:
+    doc = load_documents(CONFIG)
+    assert "GUIDED_D" not in doc["autopilot"]["params"]
+    with pytest.raises(SitlConfigError, match=r"autopilot\.params\.GUIDED_D: unknown key"):
+        merge_overrides(doc, {"autopilot": {"params": {"GUIDED_D": 1000.0}}})
+    merged = merge_overrides(doc, {"autopilot": {"params": {"GUIDED_D": 1000.0}}},
+                             new_keys=True)
+    assert SimConfig.from_mapping(merged).autopilot["GUIDED_D"] == 1000.0
+    assert "GUIDED_D" not in doc["autopilot"]["params"]  # the input is not changed
+    with pytest.raises(SitlConfigError, match="unknown autopilot parameter 'GUIDED_X'"):
+        SimConfig.from_mapping(merge_overrides(doc, {"autopilot": {"params": {"GUIDED_X": 1}}},
+                                               new_keys=True))
 
 
 @pytest.mark.parametrize(("overrides", "message"), [

@@ -184,11 +184,15 @@ def test_bad_plant_overrides_name_file_and_key(tmp_path: pathlib.Path, overrides
         load_scenario(_write(tmp_path, GOOD + overrides))
 
 
+@pytest.mark.parametrize(("overrides", "message"), [
+    ("{wind: {turbulence_scale: {roll: 0}}}", r"plant: wind\.yaml: turbulence_scale: unknown"),
+    ("{wind: 3}", r"plant: overrides: wind: is a mapping, got 3"),
+    ("{autopilot: {params: {GUIDED_X: 1}}}", r"plant: .*unknown autopilot parameter 'GUIDED_X'"),
+])
 def test_a_plant_override_unknown_to_the_plant_is_named_when_the_plant_is_built(
-        tmp_path: pathlib.Path) -> None:
+        tmp_path: pathlib.Path, overrides: str, message: str) -> None:
     from crosswind.sim.runner import make_simulator, prepare_landing
 
-    s = load_scenario(_write(tmp_path, GOOD + "plant_overrides: {wind: {turbulence_scale: "
-                             "{roll: 0}}}\n"))
-    with pytest.raises(ScenarioError, match=r"plant: wind\.yaml: turbulence_scale: unknown"):
+    s = load_scenario(_write(tmp_path, GOOD + f"plant_overrides: {overrides}\n"))
+    with pytest.raises(ScenarioError, match=message):
         make_simulator(s, prepare_landing(s))

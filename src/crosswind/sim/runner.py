@@ -37,8 +37,8 @@ from crosswind.service.setpoints import (
     EncoderConfig,
     SetpointEncoder,
 )
-from crosswind.sim.scenario import Scenario, ScenarioError, adapt_spec, merge_plant_overrides
-from crosswind_sitl.simulator import SimConfig, Simulator, load_documents
+from crosswind.sim.scenario import Scenario, ScenarioError, adapt_spec
+from crosswind_sitl.simulator import SimConfig, Simulator, load_documents, merge_overrides
 
 GUIDED = 15
 MAV_RESULT_ACCEPTED = 0
@@ -180,6 +180,8 @@ def plant_documents(scenario: Scenario, landing: LoadedLanding) -> dict[str, Any
 
     Home is the landing file's origin at the runway altitude, so the plant's NED about home is
     the pattern frame; the plant's runway rectangle (its crash rule) is the landing file's.
+    The scenario's plant_overrides come last (a key the plant does not know is its loader's
+    error, SitlConfigError).
     """
     doc = copy.deepcopy(load_documents(scenario.plant_dir))
     doc["home"] = {"lat_deg": landing.frame.lat_deg, "lon_deg": landing.frame.lon_deg,
@@ -205,8 +207,7 @@ def plant_documents(scenario: Scenario, landing: LoadedLanding) -> dict[str, Any
                           "heading_deg": math.degrees(rw.heading_rad), "length_m": rw.length_m,
                           "width_m": rw.width_m}
     doc["aircraft"] = aircraft
-    merge_plant_overrides(doc, scenario.plant_overrides)
-    return doc
+    return merge_overrides(doc, scenario.plant_overrides, new_keys=True)
 
 
 def make_simulator(scenario: Scenario, landing: LoadedLanding) -> Simulator:

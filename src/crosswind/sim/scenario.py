@@ -309,26 +309,5 @@ def check_plant_overrides(overrides: Mapping[str, Any], path: str = "") -> None:
             check_plant_overrides(value, where)
 
 
-def merge_plant_overrides(doc: dict[str, Any], overrides: Mapping[str, Any],
-                          path: str = "") -> None:
-    """Merge ``overrides`` into the plant's configuration mapping ``doc`` in place."""
-    for key, value in overrides.items():
-        where = f"{path}.{key}" if path else key
-        if isinstance(value, Mapping):
-            current = doc.get(key)
-            if current is None:
-                current = doc[key] = {}
-            elif not isinstance(current, dict):
-                raise ScenarioError(f"plant_overrides: {where}: is a value in the plant's "
-                                    f"configuration ({current!r}), not a mapping")
-            merge_plant_overrides(current, value, where)
-        else:
-            if isinstance(doc.get(key), dict):
-                raise ScenarioError(f"plant_overrides: {where}: is a mapping in the plant's "
-                                    f"configuration, got {value!r}")
-            doc[key] = value
-
-
 __all__ = ["MODES", "SCENARIO_OWNED", "Gust", "InitialState", "Scenario", "ScenarioError",
-           "Site", "Wind", "adapt_spec", "check_plant_overrides", "load_scenario",
-           "merge_plant_overrides"]
+           "Site", "Wind", "adapt_spec", "check_plant_overrides", "load_scenario"]
