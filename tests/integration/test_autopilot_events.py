@@ -83,9 +83,12 @@ def test_autopilot_reboot_mid_flight_re_requests_every_rate_and_re_syncs(
     gcs.set_mode(GUIDED)
     wait_until(lambda: flight.setpoints_since(t_synced) != [], "setpoints after re-engaging",
                20.0)
+    # The record first: a fix the daemon steered on has passed the proxy's tap already, while
+    # a fix tapped after the snapshot could be steered on before the record is read.
+    steered_t = flight.records()[-1]["t"]
     new_fixes = {m.time_boot_ms / 1000.0 for m in flight.proxy.tap.of_type(
         Direction.DOWN, "GLOBAL_POSITION_INT", t_synced)}
-    assert flight.records()[-1]["t"] in new_fixes  # steered on the new autopilot's fixes
+    assert steered_t in new_fixes  # steered on the new autopilot's fixes
     flight.gcs = gcs
     assert flight.engaged_count() == 1  # this autopilot's GCS saw the one re-engagement
     reliability.record("autopilot", "reboot mid-pattern (plant process restarted)",
