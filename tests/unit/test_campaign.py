@@ -346,6 +346,17 @@ def test_a_malformed_or_scenario_owned_plant_key_is_refused(item: str, message: 
         parse_plant([item])
 
 
+def test_a_plant_key_replaces_what_the_scenario_holds_there() -> None:
+    from crosswind.sim.campaign import nest_plant
+
+    base = {"wind": {"turbulence_scale": 1.0}, "autopilot": {"params": {"GUIDED_P": 4000.0}}}
+    out = nest_plant((("wind.turbulence_scale.p", 0.0), ("autopilot.params.GUIDED_D", 1.0)),
+                     base)
+    assert out == {"wind": {"turbulence_scale": {"p": 0.0}},
+                   "autopilot": {"params": {"GUIDED_P": 4000.0, "GUIDED_D": 1.0}}}
+    assert base["wind"] == {"turbulence_scale": 1.0}  # not changed in place
+
+
 def test_overlapping_plant_keys_are_refused() -> None:
     with pytest.raises(CampaignError, match="overlaps"):
         parse_plant(["wind.turbulence_scale=1", "wind.turbulence_scale.p=0"])

@@ -218,13 +218,16 @@ def build_scenario(task: RunTask) -> tuple[Scenario, Draws]:
 
 def nest_plant(dotted: Sequence[tuple[str, PlantValue]],
                base: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """``("autopilot.params.DIFF_THR_MAX", 0.4)`` pairs as nested mappings over ``base``."""
+    """``("autopilot.params.DIFF_THR_MAX", 0.4)`` pairs as nested mappings over ``base`` (the
+    scenario's plant_overrides: a --plant key replaces what it holds at that key)."""
     out: dict[str, Any] = copy.deepcopy(dict(base or {}))
     for key, value in dotted:
         *parents, leaf = key.split(".")
         node = out
         for name in parents:
-            node = node.setdefault(name, {})
+            if not isinstance(node.get(name), dict):
+                node[name] = {}
+            node = node[name]
         node[leaf] = value
     return out
 
