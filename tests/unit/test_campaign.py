@@ -4,6 +4,7 @@ stays fast; the full campaign is a documented command (docs/campaigns.md)."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import pathlib
@@ -373,3 +374,16 @@ def test_an_unknown_or_out_of_range_plant_value_is_refused_before_flying(
     with pytest.raises(CampaignError, match=r"--plant: .*" + message):
         run_campaign(spec, tmp_path / "p", quiet=True)
     assert not (tmp_path / "p" / "results.jsonl").exists()
+
+
+def test_a_campaign_with_set_or_plant_does_not_resume_without_them(tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "c"
+    with_both = CampaignSpec(modes=("ll",), crosswinds_mps=(0.0,), runs=1, duration_s=SHORT_S,
+                             parameters=(("CW_BALK_ROLL", 4.0),),
+                             plant=(("wind.turbulence_scale.p", 0.0),))
+    run_campaign(with_both, out, quiet=True)
+    for spec, name in ((dataclasses.replace(with_both, plant=()), "plant"),
+                       (dataclasses.replace(with_both, parameters=()), "parameters")):
+        with pytest.raises(CampaignError, match=rf"--resume: {name} {{}} differs"):
+            run_campaign(dataclasses.replace(spec, runs=2), out, resume=True, quiet=True)
+    assert len(read_results(out / "results.jsonl")) == 1

@@ -336,7 +336,13 @@ def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[di
                             "to continue it, or choose another directory")
     if resume and manifest.exists():
         old = json.loads(manifest.read_text())
-        for k, v in spec.manifest().items():
+        new = spec.manifest()
+        # --set and --plant are left out of a manifest without them, so a campaign that had
+        # them must not be resumed without them either.
+        for k in ("parameters", "plant"):
+            if k in old and k not in new:
+                new[k] = {}
+        for k, v in new.items():
             if old.get(k) != v:
                 raise CampaignError(f"--resume: {k} {v!r} differs from the campaign in "
                                     f"{out_dir} ({k} {old.get(k)!r}): use the same value or "
