@@ -231,17 +231,20 @@ def test_guided_without_heading_target_loiters_about_the_guided_point() -> None:
     assert ap.nav_output.nav_roll > math.radians(5.0)
 
 
-def test_on_ground_in_guided_idles_neutral_elevator_and_steers_the_course() -> None:
+def test_on_ground_in_guided_idles_holds_land_pitch_and_steers_the_course() -> None:
     ap = guided_autopilot()
     cmd_long(ap, HEADING, 1.0, 10.0, 2.0)
     cmd = ap.update(est(alt=0.0, vn=8.0, on_ground=True, yaw=0.0), 0.02)
-    assert cmd.elevator_rad == 0.0
+    # Level on the runway, LAND_PITCH_DEG (3 by default) above: trailing edge up.
+    assert ap.nav_output.nav_pitch == pytest.approx(math.radians(ap.params["LAND_PITCH_DEG"]))
+    assert cmd.elevator_rad < 0.0
     # base 0: the right-turn differential d shows as left = d, right = 0 (clipped).
     d = ap.params["DTHR_STEER_P"] * math.radians(10.0)
     assert cmd.throttle_left == pytest.approx(d)
     assert cmd.throttle_right == 0.0
     stopped = ap.update(est(alt=0.0, vn=0.1, on_ground=True), 0.02)
-    assert (stopped.throttle_left, stopped.throttle_right) == (0.0, 0.0)
+    assert (stopped.throttle_left, stopped.throttle_right, stopped.elevator_rad) == (0.0, 0.0,
+                                                                                   0.0)
 
 
 def test_unknown_command_is_unsupported() -> None:

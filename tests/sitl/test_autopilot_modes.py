@@ -193,10 +193,10 @@ def test_mission_store_keeps_home_at_zero_and_finds_land_start() -> None:
     assert len(store) == 1 and store.land_start_index() is None
 
 
-def ground_est(north: float, speed: float, t: float) -> EstimatedState:
+def ground_est(north: float, speed: float, t: float, pitch_deg: float = 0.0) -> EstimatedState:
     return EstimatedState(
         time_s=t, position_ned=(north, 2.0, 0.0), velocity_ned=(speed, 0.0, 0.0),
-        euler_rad=(0.0, 0.0, math.radians(5.0)), omega_body=(0.0, 0.0, 0.0),
+        euler_rad=(0.0, math.radians(pitch_deg), math.radians(5.0)), omega_body=(0.0, 0.0, 0.0),
         airspeed_mps=speed, wind_ned=(0.0, 0.0, 0.0), on_ground=True,
     )
 
@@ -207,16 +207,37 @@ def test_auto_landing_rollout_idles_steers_the_line_then_disarms_after_the_delay
     ap.update(est(north=200.0, alt=10.0), 0.02)
     ap.set_mode(Mode.AUTO)
     cmd = ap.update(ground_est(300.0, 9.0, 1.0), 0.02)
-    # Yaw 5 deg right of the line: steer left (right motor), base idle, elevator neutral.
-    assert cmd.elevator_rad == 0.0
+    # Yaw 5 deg right of the line: steer left (right motor), base idle.
     assert cmd.throttle_left == 0.0 and cmd.throttle_right > 0.0
     stopped = ap.update(ground_est(380.0, 0.1, 30.0), 0.02)
     assert (stopped.throttle_left, stopped.throttle_right) == (0.0, 0.0)
+    assert stopped.elevator_rad == 0.0  # stopped: the pitch hold lets go
     assert any(text == "Landed" for _, text in ap.statustext)
     ap.update(ground_est(380.0, 0.0, 49.0), 0.02)
     assert ap.armed  # LAND_DISARMDELAY 20 s not yet over
     ap.update(ground_est(380.0, 0.0, 50.0), 0.02)
     assert not ap.armed
+
+
+@pytest.mark.parametrize("mode", [Mode.AUTO, Mode.GUIDED])
+def test_rollout_elevator_holds_land_pitch_nose_up_against_a_nose_down_pitch(mode: Mode) -> None:
+    # ArduPlane stays in the flare through touchdown (pitch demand >= LAND_PITCH_CD): the
+    # elevator keeps working while the wing still flies, instead of going neutral and letting
+    # its nose-down moment put the aircraft on its nose wheel.
+    mission = MissionStore.from_items([MissionItem(21, 400.0, 0.0, 0.0)])
+    ap = autopilot(mission, armed=True)
+    assert ap.params.set("LAND_PITCH_DEG", 0.0)
+    ap.update(est(north=200.0, alt=10.0), 0.02)
+    ap.set_mode(mode)
+    level = ap.update(ground_est(300.0, 9.0, 1.0), 0.02)
+    assert ap.nav_output.nav_pitch == 0.0
+    assert level.elevator_rad == pytest.approx(math.radians(ap.params["ELEV_TRIM_DEG"]),
+                                               abs=1e-3)
+    nose_down = [ap.update(ground_est(300.0 + 0.2 * i, 9.0, 1.02 + 0.02 * i, -3.0), 0.02)
+                 for i in range(50)]
+    # Nose down: trailing edge up (negative), growing with the integrator.
+    assert nose_down[0].elevator_rad < level.elevator_rad - 0.03
+    assert nose_down[-1].elevator_rad < nose_down[0].elevator_rad
 
 
 def test_mission_upload_in_flight_keeps_the_index_or_ends_the_mission() -> None:

@@ -18,8 +18,9 @@ straight legs, L1 lateral tracking, TECS, switching at ||p - w_i|| < b.
 NAV_LAND: glide along the line from the previous waypoint to the land point; flare when the
 height above the land point falls to LAND_FLARE_ALT or to LAND_FLARE_SEC seconds of the sink
 rate (idle throttle, TECS holds TECS_LAND_SINK, bank limited to LEVEL_ROLL_LIMIT); on the
-ground: idle, neutral elevator, differential throttle holds the landing line's heading until
-the ground speed falls below LAND_STOP_SPD.
+ground: idle, the elevator holding LAND_PITCH_DEG (ArduPlane stays in the flare through
+touchdown) and differential throttle the landing line's heading until the ground speed falls
+below LAND_STOP_SPD.
 """
 
 from __future__ import annotations

@@ -343,7 +343,7 @@ class Autopilot:
                 self._loiter_center[0] - n, self._loiter_center[1] - e)
             xtrack = self.l1.crosstrack_error
         if ground is not None:
-            return self._ground(est, ground, yaw)
+            return self._ground(est, ground, yaw, dt)
         if mode is Mode.FBWA:
             pitch_dem, base = 0.0, self.params["TRIM_THROTTLE"] / 100.0
         else:
@@ -427,13 +427,22 @@ class Autopilot:
             alt <= p["LAND_FLARE_ALT"])
         return landing, landing, flare
 
-    def _ground(self, est: EstimatedState, heading: float, yaw: float) -> ActuatorCommand:
-        """On the runway: idle base throttle, neutral elevator, differential steering."""
+    def _ground(self, est: EstimatedState, heading: float, yaw: float,
+                dt: float) -> ActuatorCommand:
+        """On the runway: idle base throttle, differential steering, and the elevator holding
+        LAND_PITCH_DEG until stopped.
+
+        The pitch hold is ArduPlane's: its landing stays in the flare through touchdown, TECS
+        keeping the pitch demand at or above LAND_PITCH_CD until disarm, so the elevator keeps
+        flying the still-lifting wing. A neutral elevator there let the reflexed wing's
+        nose-down moment at 8-10 m/s tip it onto the nose wheel (pitch below -5 deg on the
+        roll-out: the crashes listed in docs/campaigns.md, sixth round).
+        """
         self.tecs.reset()
-        self.pitch_ctl.reset()
         self.roll_ctl.reset()
         vn, ve = est.velocity_ned[0], est.velocity_ned[1]
         if math.hypot(vn, ve) < self.params["LAND_STOP_SPD"]:
+            self.pitch_ctl.reset()
             return _IDLE
         t = self.guided.targets
         actual = yaw
@@ -441,8 +450,11 @@ class Autopilot:
             actual = math.atan2(ve, vn)
         diff = taxi_differential(wrap_pi(heading - actual), est.omega_body[2], self.params)
         left, right = mix_differential(0.0, diff)
-        self.nav_output = NavOutput(0.0, 0.0, heading, heading, 0.0, 0.0, 0.0, 0.0)
-        return ActuatorCommand(left, right, 0.0)
+        pitch_dem = math.radians(self.params["LAND_PITCH_DEG"])
+        elevator = self.pitch_ctl.update(pitch_dem, est.euler_rad[1], est.omega_body[1],
+                                         est.airspeed_mps, dt)
+        self.nav_output = NavOutput(0.0, pitch_dem, heading, heading, 0.0, 0.0, 0.0, 0.0)
+        return ActuatorCommand(left, right, elevator)
 
     def _after_stop(self, est: EstimatedState) -> None:
         if self._landed_time is None:
