@@ -111,3 +111,38 @@ def test_a_rangefinder_flares_the_landing_the_drifted_height_estimate_flew_into_
     # Flared: it floats on (18 m further here) and meets the runway sinking slower.
     assert td.along_m > hit.along_m + 10.0 and td.sink_mps < hit.sink_mps - 0.1
     assert flown.events[-1].kind is EventKind.STOPPED
+
+
+FIFTH_ROUND = {**TUNED, "CW_UNSTAB_ROLL": 15.0, "CW_GLIDE_MAX": 4.0, "CW_GLIDE_XW": 4.5,
+               "CW_CRAB_MAX": 40.0, "CW_RNG_LAND": 1.0}
+"""The fifth round's tuned set (docs/campaigns.md), whose ten crash draws these re-fly."""
+
+
+def test_a_fast_touchdown_in_gusts_rolls_out_on_the_pitch_hold_not_onto_the_nose_wheel(
+        ) -> None:
+    # x2/helix/26 touches down at 8.6 m/s, the wing still lifting; with a neutral elevator on
+    # the ground (the plant until the seventh round) it pitched past -5 deg on the roll-out.
+    # The autopilot now holds LAND_PITCH_DEG until stopped, as ArduPlane's flare does.
+    flown = _fly(_draw("x2/helix/26", duration_s=240.0), **FIFTH_ROUND)
+    td = build_report(flown).touchdown
+    assert flown.crash_reason is None
+    assert td is not None and td.on_runway and td.airspeed_mps > 8.0
+    assert flown.events[-1].kind is EventKind.STOPPED
+
+
+def test_a_wing_down_just_above_the_runway_lands_on_under_the_balk_floor() -> None:
+    # x2/helix/118: the roll passes 4 deg 0.6 m up by the guidance's (rangefinder) height,
+    # 0.45 m in truth: the wheels 0.15 m above the runway. The balk there cannot climb: they
+    # touch 0.2 s later at full throttle and the aircraft never leaves the runway again.
+    # Under a 0.8 m floor the landing goes on and stops on the runway.
+    s = _draw("x2/helix/118", duration_s=200.0)
+    balked = _fly(s, **FIFTH_ROUND)
+    (balk,) = [e for e in balked.events if e.kind is EventKind.BALKED_LANDING]
+    assert "beyond 4.0 deg at 0.6 m" in balk.reason
+    after = balked.series["t"] > balk.time_s
+    assert balked.series["truth_h"][after][0] < 0.5
+    assert balked.series["truth_h"][after].max() < 1.0  # the go-around never climbed
+    landed = _fly(s, **FIFTH_ROUND, CW_BALK_FLOOR=0.8)
+    assert landed.crash_reason is None
+    assert not [e for e in landed.events if e.kind is EventKind.BALKED_LANDING]
+    assert landed.events[-1].kind is EventKind.STOPPED

@@ -56,9 +56,9 @@ class WindFeatures:
         estimate 1.5-2 m high it would allow the wider limit just above the runway.
         balk_floor_m: below this height above the runway (the CG's, as the balk's height) no
         balk is started: the landing goes on, wings levelling in the flare. A go-around there
-        cannot climb before the wheels touch (campaign: balks started 0.43-0.50 m up, the
-        wheels 0.13-0.2 m above the runway, touched 0.2 s later at full throttle with the roll
-        not yet taken out); 0 is off (a balk at any height).
+        cannot climb before the wheels touch (campaign: balks started 0.43-0.50 m up in truth,
+        the wheels 0.13-0.2 m above the runway, touched 0.2 s later at full throttle with the
+        roll not yet taken out); 0 is off (a balk at any height).
         range_landing: after G (short approach and flare), take the height above the runway
         from the downward rangefinder when it has a valid return (AircraftState.
         range_height_m): the offset of the estimated height from it is filtered
