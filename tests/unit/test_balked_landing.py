@@ -268,26 +268,3 @@ def test_with_the_slope_a_wing_down_high_in_the_flare_keeps_landing_and_low_balk
 
 def test_the_slope_alone_is_no_balk() -> None:
     assert WindFeatures(balk_roll_per_m=math.radians(2.0)).balk_limit_rad(3.0) == 0.0
-
-
-def test_below_the_balk_floor_a_wing_down_lands_on_and_above_it_balks(
-        spec: LandingSpec) -> None:
-    # The same 6 deg, beyond the flat 4 deg limit: at 0.5 m, under a 0.8 m floor, the
-    # landing goes on (a go-around there touches before it climbs); at 1.0 m it goes around.
-    ctrl = LandingController(spec, AircraftLimits(), PatternMode.LL, features=WindFeatures(
-        balk_roll_rad=math.radians(4.0), balk_floor_m=0.8))
-    st = _to_flare(ctrl)
-    low = replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(6.0),
-                  position_ned=(st.position_ned[0], st.position_ned[1], -0.5))
-    assert not ctrl.update(low).events and ctrl.phase is P.FLARING
-    higher = replace(low, time_s=st.time_s + 0.2,
-                     position_ned=(st.position_ned[0] + 5.0, st.position_ned[1], -1.0))
-    out = ctrl.update(higher)
-    assert ctrl.phase is P.GO_AROUND
-    assert "roll +6.0 deg beyond 4.0 deg at 1.0 m" in out.events[0].reason
-
-
-@pytest.mark.parametrize("bad", [-0.1, math.nan, math.inf])
-def test_a_bad_balk_floor_is_refused_by_name(bad: float) -> None:
-    with pytest.raises(GuidanceError, match="balk_floor_m"):
-        WindFeatures(balk_floor_m=bad)

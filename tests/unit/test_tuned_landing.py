@@ -129,20 +129,3 @@ def test_a_fast_touchdown_in_gusts_rolls_out_on_the_pitch_hold_not_onto_the_nose
     assert td is not None and td.on_runway and td.airspeed_mps > 8.0
     assert flown.events[-1].kind is EventKind.STOPPED
 
-
-def test_a_wing_down_just_above_the_runway_lands_on_under_the_balk_floor() -> None:
-    # x2/helix/118: the roll passes 4 deg 0.6 m up by the guidance's (rangefinder) height,
-    # 0.45 m in truth: the wheels 0.15 m above the runway. The balk there cannot climb: they
-    # touch 0.2 s later at full throttle and the aircraft never leaves the runway again.
-    # Under a 0.8 m floor the landing goes on and stops on the runway.
-    s = _draw("x2/helix/118", duration_s=200.0)
-    balked = _fly(s, **FIFTH_ROUND)
-    (balk,) = [e for e in balked.events if e.kind is EventKind.BALKED_LANDING]
-    assert "beyond 4.0 deg at 0.6 m" in balk.reason
-    after = balked.series["t"] > balk.time_s
-    assert balked.series["truth_h"][after][0] < 0.5
-    assert balked.series["truth_h"][after].max() < 1.0  # the go-around never climbed
-    landed = _fly(s, **FIFTH_ROUND, CW_BALK_FLOOR=0.8)
-    assert landed.crash_reason is None
-    assert not [e for e in landed.events if e.kind is EventKind.BALKED_LANDING]
-    assert landed.events[-1].kind is EventKind.STOPPED

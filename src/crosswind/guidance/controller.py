@@ -313,8 +313,6 @@ def _balk(config: ControllerConfig, cs: ControllerState, aircraft: AircraftState
     if aircraft.on_ground or cs.machine.phase not in BALKABLE_PHASES:
         return None
     h = aircraft.altitude_m
-    if h < f.balk_floor_m:  # too low to climb away: landing on is the safer of the two
-        return None
     # In the flare at any height (it starts at I along the track, and an aircraft still high
     # there is no safer with a wing down); before it, below the flare height. Above that
     # height on the short approach the (wider) unstable-approach limit applies.

@@ -54,11 +54,6 @@ class WindFeatures:
         on the ground but to ~20 deg a metre up, and the flare starts 3-6 m up; 0 is the flat
         limit. Meant with range_landing (the height from the rangefinder): on a height
         estimate 1.5-2 m high it would allow the wider limit just above the runway.
-        balk_floor_m: below this height above the runway (the CG's, as the balk's height) no
-        balk is started: the landing goes on, wings levelling in the flare. A go-around there
-        cannot climb before the wheels touch (campaign: balks started 0.43-0.50 m up in truth,
-        the wheels 0.13-0.2 m above the runway, touched 0.2 s later at full throttle with the
-        roll not yet taken out); 0 is off (a balk at any height).
         range_landing: after G (short approach and flare), take the height above the runway
         from the downward rangefinder when it has a valid return (AircraftState.
         range_height_m): the offset of the estimated height from it is filtered
@@ -80,7 +75,6 @@ class WindFeatures:
     predict_margin: float = 0.2
     balk_roll_rad: float = 0.0
     balk_roll_per_m: float = 0.0
-    balk_floor_m: float = 0.0
     rollout_s: float = 2.0
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
@@ -93,8 +87,7 @@ class WindFeatures:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
-                     "predict_margin", "glide_min_crosswind_mps", "balk_roll_per_m",
-                     "balk_floor_m"):
+                     "predict_margin", "glide_min_crosswind_mps", "balk_roll_per_m"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
                               ("max_final_glide_rad", 30.0), ("max_crab_rad", 90.0)):

@@ -134,9 +134,6 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_BALK_SLOPE", math.degrees(f.balk_roll_per_m), 0, 10, "deg/m", "balked "
            "landing: CW_BALK_ROLL grows by this per metre of height, to 15 deg (use with "
            "CW_RNG_LAND)"),
-        _p("CW_BALK_FLOOR", f.balk_floor_m, 0, 5, "m", "balked landing: none started "
-           "below this height above the runway, where a go-around cannot climb before "
-           "touching (0 off)"),
         _p("CW_UNSTAB_ROLL", math.degrees(f.unstable_roll_rad), 0, 40, "deg", "unstable "
            "approach: between G and the flare, above its height, go around straight ahead when "
            "|roll| exceeds this (0 off)"),
@@ -227,7 +224,6 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         balk_roll_per_m=math.radians(values.get("CW_BALK_SLOPE", 0.0)),
-        balk_floor_m=values.get("CW_BALK_FLOOR", 0.0),
         unstable_roll_rad=math.radians(values.get("CW_UNSTAB_ROLL", 0.0)),
         max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
         glide_min_crosswind_mps=values.get("CW_GLIDE_XW", d.glide_min_crosswind_mps),
