@@ -115,7 +115,7 @@ def test_a_rangefinder_flares_the_landing_the_drifted_height_estimate_flew_into_
 
 FIFTH_ROUND = {**TUNED, "CW_UNSTAB_ROLL": 15.0, "CW_GLIDE_MAX": 4.0, "CW_GLIDE_XW": 4.5,
                "CW_CRAB_MAX": 40.0, "CW_RNG_LAND": 1.0}
-"""The fifth round's tuned set (docs/campaigns.md), whose ten crash draws these re-fly."""
+"""The fifth round's tuned set (docs/campaigns.md), as flown where its ten crashes were found."""
 
 
 def test_a_fast_touchdown_in_gusts_rolls_out_on_the_pitch_hold_not_onto_the_nose_wheel(
@@ -128,4 +128,3 @@ def test_a_fast_touchdown_in_gusts_rolls_out_on_the_pitch_hold_not_onto_the_nose
     assert flown.crash_reason is None
     assert td is not None and td.on_runway and td.airspeed_mps > 8.0
     assert flown.events[-1].kind is EventKind.STOPPED
-

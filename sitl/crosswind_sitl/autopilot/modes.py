@@ -434,9 +434,9 @@ class Autopilot:
 
         The pitch hold is ArduPlane's: its landing stays in the flare through touchdown, TECS
         keeping the pitch demand at or above LAND_PITCH_CD until disarm, so the elevator keeps
-        flying the still-lifting wing. A neutral elevator there let the reflexed wing's
-        nose-down moment at 8-10 m/s tip it onto the nose wheel (pitch below -5 deg on the
-        roll-out: the crashes listed in docs/campaigns.md, sixth round).
+        flying the still-lifting wing. At 8-10 m/s that wing holds its pitch only with the
+        trailing edge well up (about -7 deg in the flare); a neutral elevator there pitched it
+        onto the nose wheel, below the -5 deg crash limit (docs/campaigns.md, seventh round).
         """
         self.tecs.reset()
         self.roll_ctl.reset()
