@@ -222,8 +222,8 @@ def test_auto_landing_rollout_idles_steers_the_line_then_disarms_after_the_delay
 @pytest.mark.parametrize("mode", [Mode.AUTO, Mode.GUIDED])
 def test_rollout_elevator_holds_land_pitch_nose_up_against_a_nose_down_pitch(mode: Mode) -> None:
     # ArduPlane stays in the flare through touchdown (pitch demand >= LAND_PITCH_CD): the
-    # elevator keeps working while the wing still flies, instead of going neutral and letting
-    # its nose-down moment put the aircraft on its nose wheel.
+    # elevator keeps working while the wing still flies, instead of going neutral, which at
+    # 8-10 m/s put the aircraft on its nose wheel (the wing needs trailing edge up there).
     mission = MissionStore.from_items([MissionItem(21, 400.0, 0.0, 0.0)])
     ap = autopilot(mission, armed=True)
     assert ap.params.set("LAND_PITCH_DEG", 0.0)
