@@ -28,6 +28,7 @@ from crosswind.guidance.landing.pattern import PatternMode
 from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
 from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState
+from crosswind.guidance.wind import WindEstimate, WindSource
 
 P = LandingPhase
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -264,6 +265,36 @@ def test_with_the_slope_a_wing_down_high_in_the_flare_keeps_landing_and_low_balk
     out = ctrl.update(low)
     assert ctrl.phase is P.GO_AROUND
     assert "roll +6.0 deg beyond 5.0 deg at 0.5 m" in out.events[0].reason
+
+
+@pytest.mark.parametrize(("wind", "slope_applies"), [
+    (WindEstimate(0.0, 1.0, True, WindSource.AUTOPILOT), True),    # 1 m/s across: light
+    (WindEstimate(0.0, -1.4, True, WindSource.AUTOPILOT), True),   # either side
+    (WindEstimate(5.0, 0.0, True, WindSource.AUTOPILOT), True),    # a headwind is no crosswind
+    (WindEstimate(0.0, 2.0, True, WindSource.AUTOPILOT), False),   # 2 m/s across: flat limit
+    (WindEstimate(0.0, -1.5, True, WindSource.AUTOPILOT), False),  # the threshold: flat
+    (WindEstimate(0.0, 1.0, False, WindSource.ESTIMATOR), False),  # invalid: unknown wind
+    (None, False),
+])
+def test_the_balk_slope_with_a_crosswind_threshold_grows_only_in_light_known_wind(
+        spec: LandingSpec, wind: WindEstimate | None, slope_applies: bool) -> None:
+    # CW_BALK_SLP_XW 1.5 m/s: 6 deg at 2.5 m above the flare height keeps landing where the
+    # slope applies (limit 4 + 2 * 5.5 deg) and balks on the flat 4 deg limit where it does not.
+    f = WindFeatures(balk_roll_rad=math.radians(4.0), balk_roll_per_m=math.radians(2.0),
+                     balk_slope_max_crosswind_mps=1.5)
+    ctrl = LandingController(spec, AircraftLimits(), PatternMode.LL, features=f, wind=wind)
+    st = _to_flare(ctrl)
+    h_flare = ctrl.pattern.flare.start_altitude_m
+    high = replace(st, time_s=st.time_s + 0.1, roll_rad=math.radians(6.0),
+                   position_ned=(st.position_ned[0], st.position_ned[1], -(h_flare + 2.5)))
+    out = ctrl.update(high)
+    if slope_applies:
+        assert not out.events and ctrl.phase is P.FLARING
+    else:
+        assert ctrl.phase is P.GO_AROUND
+        assert "beyond 4.0 deg" in out.events[0].reason
+    with pytest.raises(GuidanceError, match="balk_slope_max_crosswind_mps"):
+        WindFeatures(balk_slope_max_crosswind_mps=-1.0)
 
 
 def test_the_slope_alone_is_no_balk() -> None:

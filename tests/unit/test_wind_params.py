@@ -23,7 +23,7 @@ SWITCHES = ("CW_WIND_RMIN", "CW_FF_ENABLE", "CW_FEAS_ENABLE", "CW_WIND_PLACE", "
 def test_every_switch_is_documented_short_enough_and_off_by_default() -> None:
     specs = {s.name: s for s in ps.build_specs(SPEC, LIMITS, PolicyConfig())}
     for name in (*SWITCHES, "CW_WIND_SRC", "CW_GLIDE_MAX", "CW_GLIDE_XW", "CW_CRAB_MAX",
-                 "CW_BALK_SLOPE", "CW_RNG_LAND"):
+                 "CW_BALK_SLOPE", "CW_BALK_SLP_XW", "CW_RNG_LAND"):
         assert len(name) <= 16
         assert specs[name].default == 0.0
         assert specs[name].description
@@ -38,7 +38,7 @@ def test_switches_and_tunables_reach_the_features() -> None:
     values.update({"CW_WIND_SRC": 2.0, "CW_FF_TAU": 1.7, "CW_FEAS_BUF": 2.5,
                    "CW_PRED_HOR": 4.0, "CW_PRED_PERS": 0.5, "CW_PRED_MARG": 0.1,
                    "CW_GLIDE_MAX": 4.0, "CW_GLIDE_XW": 4.5, "CW_CRAB_MAX": 40.0,
-                   "CW_BALK_SLOPE": 2.0, "CW_RNG_LAND": 1.0})
+                   "CW_BALK_SLOPE": 2.0, "CW_BALK_SLP_XW": 1.5, "CW_RNG_LAND": 1.0})
     s = ps.landing_settings(values, SPEC, LIMITS)
     assert s.features == WindFeatures(wind_radius=True, feedforward=True, course_tau_s=1.7,
                                       feasibility=True, feasibility_buffer_mps=2.5,
@@ -47,7 +47,8 @@ def test_switches_and_tunables_reach_the_features() -> None:
                                       predict_margin=0.1,
                                       max_final_glide_rad=math.radians(4.0),
                                       glide_min_crosswind_mps=4.5,
-                                      balk_roll_per_m=math.radians(2.0), range_landing=True,
+                                      balk_roll_per_m=math.radians(2.0),
+                                      balk_slope_max_crosswind_mps=1.5, range_landing=True,
                                       max_crab_rad=math.radians(40.0))
     assert s.wind_source == "estimator"
 

@@ -171,7 +171,21 @@ def make_config(
     if f.place_for_wind:
         pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
                             g, f, w)
-    return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad, features=f)
+    return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad,
+                            features=_scheduled(spec, f, w))
+
+
+def _scheduled(spec: LandingSpec, f: WindFeatures, w: WindEstimate | None) -> WindFeatures:
+    """The features ``step`` flies: the operator's, with the balk slope dropped when its
+    crosswind threshold (balk_slope_max_crosswind_mps) rules it out for the planning-time
+    estimate ``w`` (already ``usable``): the slope is meant only for light wind, so an unknown
+    wind gets the flat limit."""
+    xw = f.balk_slope_max_crosswind_mps
+    if f.balk_roll_per_m <= 0.0 or xw <= 0.0:
+        return f
+    if w is not None and abs(crosswind_right_mps(spec, w)) < xw:
+        return f
+    return replace(f, balk_roll_per_m=0.0)
 
 
 def _glide_applies(spec: LandingSpec, f: WindFeatures, w: WindEstimate | None) -> bool:

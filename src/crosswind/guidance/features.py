@@ -54,6 +54,12 @@ class WindFeatures:
         on the ground but to ~20 deg a metre up, and the flare starts 3-6 m up; 0 is the flat
         limit. Meant with range_landing (the height from the rangefinder): on a height
         estimate 1.5-2 m high it would allow the wider limit just above the runway.
+        balk_slope_max_crosswind_mps: apply balk_roll_per_m only when the valid planning-time
+        wind has less crosswind than this (|component across the runway|); with more, or
+        without a valid estimate, the flat limit. 0: whatever the wind. The wider limit lands
+        more in light wind at no cost in crashes, but from ~2 m/s of gusty crosswind the
+        approaches it lets on balk later or touch down with a wing low (docs/campaigns.md,
+        the counterfactual balk table).
         range_landing: after G (short approach and flare), take the height above the runway
         from the downward rangefinder when it has a valid return (AircraftState.
         range_height_m): the offset of the estimated height from it is filtered
@@ -75,6 +81,7 @@ class WindFeatures:
     predict_margin: float = 0.2
     balk_roll_rad: float = 0.0
     balk_roll_per_m: float = 0.0
+    balk_slope_max_crosswind_mps: float = 0.0
     rollout_s: float = 2.0
     altitude_lead_s: float = 0.0
     unstable_roll_rad: float = 0.0
@@ -87,7 +94,8 @@ class WindFeatures:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0, strict=True)
         for name in ("feasibility_buffer_mps", "rollout_s", "altitude_lead_s",
-                     "predict_margin", "glide_min_crosswind_mps", "balk_roll_per_m"):
+                     "predict_margin", "glide_min_crosswind_mps", "balk_roll_per_m",
+                     "balk_slope_max_crosswind_mps"):
             require_at_least(f"WindFeatures.{name}", getattr(self, name), 0.0)
         for name, top_deg in (("balk_roll_rad", 45.0), ("unstable_roll_rad", 45.0),
                               ("max_final_glide_rad", 30.0), ("max_crab_rad", 90.0)):

@@ -134,6 +134,9 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_BALK_SLOPE", math.degrees(f.balk_roll_per_m), 0, 10, "deg/m", "balked "
            "landing: CW_BALK_ROLL grows by this per metre of height, to 15 deg (use with "
            "CW_RNG_LAND)"),
+        _p("CW_BALK_SLP_XW", f.balk_slope_max_crosswind_mps, 0, 30, "m/s", "CW_BALK_SLOPE "
+           "only when the planning-time wind estimate's crosswind is below this (0: any wind; "
+           "no valid estimate: the flat limit)"),
         _p("CW_UNSTAB_ROLL", math.degrees(f.unstable_roll_rad), 0, 40, "deg", "unstable "
            "approach: between G and the flare, above its height, go around straight ahead when "
            "|roll| exceeds this (0 off)"),
@@ -224,6 +227,8 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         predict_margin=values.get("CW_PRED_MARG", d.predict_margin),
         balk_roll_rad=math.radians(values.get("CW_BALK_ROLL", 0.0)),
         balk_roll_per_m=math.radians(values.get("CW_BALK_SLOPE", 0.0)),
+        balk_slope_max_crosswind_mps=values.get("CW_BALK_SLP_XW",
+                                                d.balk_slope_max_crosswind_mps),
         unstable_roll_rad=math.radians(values.get("CW_UNSTAB_ROLL", 0.0)),
         max_final_glide_rad=math.radians(values.get("CW_GLIDE_MAX", 0.0)),
         glide_min_crosswind_mps=values.get("CW_GLIDE_XW", d.glide_min_crosswind_mps),
