@@ -30,6 +30,8 @@ parameters:                             # beyond the paper: the tuned set (docs/
   CW_FEAS_ENABLE: 1                     # bearing feasibility (acts only when wind >= airspeed)
   CW_ALT_LEAD: 2                        # glide height command 2 s ahead (the height loop's lag)
   CW_BALK_ROLL: 4                       # balked landing beyond 4 deg of roll near the runway
+  CW_BALK_SLOPE: 0.5                    # ... growing 0.5 deg per metre of height ...
+  CW_BALK_SLP_XW: 1.5                   # ... only below 1.5 m/s of crosswind (flat at 3 m/s)
   CW_UNSTAB_ROLL: 15                    # unstable approach: beyond 15 deg after G, above the flare
   CW_GLIDE_MAX: 4                       # a final no steeper than 4 deg (the idle glide is ~3 deg) ...
   CW_GLIDE_XW: 4.5                      # ... only from 4.5 m/s of crosswind: not at 3 m/s (the

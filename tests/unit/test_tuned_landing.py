@@ -128,3 +128,24 @@ def test_a_fast_touchdown_in_gusts_rolls_out_on_the_pitch_hold_not_onto_the_nose
     assert flown.crash_reason is None
     assert td is not None and td.on_runway and td.airspeed_mps > 8.0
     assert flown.events[-1].kind is EventKind.STOPPED
+
+
+EIGHTH_ROUND = {**FIFTH_ROUND, "CW_BALK_SLOPE": 0.5, "CW_BALK_SLP_XW": 1.5}
+"""The eighth round's tuned set: the balk limit grows with the height, in light wind only."""
+
+
+def test_in_light_gusty_wind_the_balk_slope_lands_what_the_flat_limit_goes_around() -> None:
+    # x1/ll/5: 1 m/s across with W20 1 m/s; a gust rolls the wing past 4 deg high in the flare,
+    # which the flat limit balks. With 0.5 deg/m (planned in light wind: CW_BALK_SLP_XW 1.5)
+    # the same roll is within the limit, the wings come level and it lands. With the
+    # threshold below the wind (0.5 m/s) the flat limit is flown and it balks as before.
+    s = _draw("x1/ll/5", duration_s=150.0)
+    sloped = _fly(s, **EIGHTH_ROUND)
+    td = build_report(sloped).touchdown
+    assert sloped.crash_reason is None
+    assert not [e for e in sloped.events if e.kind is EventKind.BALKED_LANDING]
+    assert td is not None and td.on_runway
+    assert sloped.events[-1].kind is EventKind.STOPPED
+    flat = _fly(s, **{**EIGHTH_ROUND, "CW_BALK_SLP_XW": 0.5})
+    (balk,) = [e for e in flat.events if e.kind is EventKind.BALKED_LANDING]
+    assert "beyond 4.0 deg" in balk.reason
