@@ -275,6 +275,28 @@ def test_mode_change_by_the_pilot_makes_it_passive_until_guided_is_entered_again
     run(scenario)
 
 
+def test_the_engagement_log_says_which_wind_scheduled_limits_the_landing_flies(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    # The balk limit set from a ground station; no wind source (CW_WIND_SRC 0): no valid
+    # wind at planning, so the slope scheduled for light wind is not flown.
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a())
+        await f.start()
+        for name, value in (("CW_BALK_ROLL", 4.0), ("CW_BALK_SLOPE", 0.5),
+                            ("CW_BALK_SLP_XW", 1.5)):
+            f.param_set(name, value)
+        await f.fly(1.0)
+        f.plane.set_mode(GUIDED)
+        await f.fly(0.125)
+        assert phase(f) is Engagement.ACTIVE
+        await f.stop()
+
+    with caplog.at_level("INFO", logger="crosswind"):
+        run(scenario)
+    (line,) = [r.getMessage() for r in caplog.records if "landing engaged" in r.getMessage()]
+    assert line.endswith("; no valid wind estimate at planning, balk limit 4.0 deg flat"), line
+
+
 def test_geometry_parameter_set_mid_landing_is_stored_and_used_by_the_next_pattern(
         tmp_path: Path) -> None:
     # CW_WIND_MAX 5 m/s: R = (13 + 5)^2 / (g tan 20 deg) = 90.8 m (eq. 12) instead of

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from crosswind.guidance.controller import WindFeatures, make_config
+from crosswind.guidance.features import plan_summary
 from crosswind.guidance.follow import VFGains
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.pattern import PatternMode
@@ -247,3 +248,27 @@ def test_the_crab_limit_reaches_the_plan_and_the_window_reference(spec: LandingS
     assert cfg.pattern.spec.wp("G").airspeed_mps == pytest.approx(g.airspeed_mps)
     calm = make_config(spec, LIMITS, PatternMode.LL, features=f, wind=wind(0.0, 2.0))
     assert calm.pattern == make_config(spec, LIMITS, PatternMode.LL).pattern
+
+
+def test_the_plan_summary_says_what_the_planning_wind_chose(spec: LandingSpec) -> None:
+    # The eighth-round set: shallow final from 4.5 m/s across, balk slope below 1.5 m/s.
+    f = WindFeatures(max_final_glide_rad=math.radians(4.0), glide_min_crosswind_mps=4.5,
+                     balk_roll_rad=math.radians(4.0), balk_roll_per_m=math.radians(0.5),
+                     balk_slope_max_crosswind_mps=1.5)
+
+    def summary(w: WindEstimate | None) -> str:
+        c = make_config(spec, LIMITS, PatternMode.LL, features=f, wind=w)
+        return plan_summary(c.features, c.planning_crosswind_mps, c.shallow_final)
+
+    # Blowing east across the north runway: from the left (west).
+    assert summary(wind(0.0, 1.0)) == ("planning crosswind 1.0 m/s from the left, the configured "
+                                       "final (glide limit not applied), balk limit 4.0 deg + "
+                                       "0.5 deg/m")
+    assert summary(wind(0.0, -5.0)) == ("planning crosswind 5.0 m/s from the right, final no "
+                                        "steeper than 4.0 deg, balk limit 4.0 deg flat")
+    assert summary(wind(0.0, 1.0, valid=False)) == (
+        "no valid wind estimate at planning, the configured final (glide limit not applied), "
+        "balk limit 4.0 deg flat")
+    paper = make_config(spec, LIMITS, PatternMode.LL)
+    assert plan_summary(paper.features, paper.planning_crosswind_mps, paper.shallow_final) == \
+        "no valid wind estimate at planning"

@@ -105,6 +105,11 @@ class ControllerConfig:
     flare_max_bank_rad: float = DEFAULT_FLARE_BANK_RAD
     turn_radius_m: float | None = None  # entry / go-around Dubins radius; None: the pattern's
     features: WindFeatures = field(default_factory=WindFeatures)
+    # What the planning-time wind decided (features.plan_summary): the valid estimate's component
+    # towards the runway's right (m/s; None: no valid estimate) and whether the glide limit
+    # moved the final back.
+    planning_crosswind_mps: float | None = None
+    shallow_final: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,43 +165,22 @@ def make_config(
         return build_pattern(planned, plan_limits, pattern_mode, radius_m,
                              acceptance_radius_m=acceptance_radius_m)
 
+    xw = None if w is None else crosswind_right_mps(spec, w)
     pattern = None
-    if _glide_applies(spec, f, w):
+    if f.glide_applies(xw):
         try:
             pattern = plan(shallow_final(spec, f.max_final_glide_rad))
         except GuidanceError:
             pattern = None  # the moved final breaks a radius rule: fly the spec's own final
+    shallow = pattern is not None
     if pattern is None:
         pattern = plan(spec)
     if f.place_for_wind:
         pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
                             g, f, w)
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad,
-                            features=_scheduled(spec, f, w))
-
-
-def _scheduled(spec: LandingSpec, f: WindFeatures, w: WindEstimate | None) -> WindFeatures:
-    """The features ``step`` flies: the operator's, with the balk slope dropped when its
-    crosswind threshold (balk_slope_max_crosswind_mps) rules it out for the planning-time
-    estimate ``w`` (already ``usable``): the slope is meant only for light wind, so an unknown
-    wind gets the flat limit."""
-    xw = f.balk_slope_max_crosswind_mps
-    if f.balk_roll_per_m <= 0.0 or xw <= 0.0:
-        return f
-    if w is not None and abs(crosswind_right_mps(spec, w)) < xw:
-        return f
-    return replace(f, balk_roll_per_m=0.0)
-
-
-def _glide_applies(spec: LandingSpec, f: WindFeatures, w: WindEstimate | None) -> bool:
-    """Whether make_config flies the shallow final: the glide limit is on and, with a crosswind
-    threshold, the valid estimate ``w`` (already ``usable``) blows at least that hard across
-    the runway."""
-    if f.max_final_glide_rad <= 0.0:
-        return False
-    if f.glide_min_crosswind_mps <= 0.0:
-        return True
-    return w is not None and abs(crosswind_right_mps(spec, w)) >= f.glide_min_crosswind_mps
+                            features=f.scheduled(xw), planning_crosswind_mps=xw,
+                            shallow_final=shallow)
 
 
 def _extended(

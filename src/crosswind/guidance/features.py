@@ -4,7 +4,7 @@ the controller reads: every switch off is the paper's guidance (controller.py)."
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from crosswind.guidance.geometry import GuidanceError, require_at_least
 from crosswind.guidance.landing.predict import PredictConfig
@@ -112,7 +112,47 @@ class WindFeatures:
         grown = self.balk_roll_rad + self.balk_roll_per_m * max(height_m, 0.0)
         return min(grown, max(self.balk_roll_rad, BALK_ROLL_CAP_RAD))
 
+    def glide_applies(self, crosswind_mps: float | None) -> bool:
+        """Whether the pattern is planned with the shallow final: max_final_glide_rad is on
+        and, with glide_min_crosswind_mps, the valid planning-time estimate's crosswind
+        ``crosswind_mps`` (None: no valid estimate) blows at least that hard."""
+        if self.max_final_glide_rad <= 0.0:
+            return False
+        if self.glide_min_crosswind_mps <= 0.0:
+            return True
+        return crosswind_mps is not None and abs(crosswind_mps) >= self.glide_min_crosswind_mps
+
+    def scheduled(self, crosswind_mps: float | None) -> WindFeatures:
+        """The features a landing planned in ``crosswind_mps`` (the valid estimate's
+        component across the runway; None: none valid) flies: these, with the balk slope
+        dropped when balk_slope_max_crosswind_mps rules it out. The slope is meant only for
+        light wind, so an unknown wind gets the flat limit."""
+        xw = self.balk_slope_max_crosswind_mps
+        if self.balk_roll_per_m <= 0.0 or xw <= 0.0:
+            return self
+        if crosswind_mps is not None and abs(crosswind_mps) < xw:
+            return self
+        return replace(self, balk_roll_per_m=0.0)
+
     @property
     def predict_config(self) -> PredictConfig:
         return PredictConfig(self.course_tau_s, self.predict_horizon_s, self.predict_persist_s,
                              margin=self.predict_margin)
+
+
+def plan_summary(flown: WindFeatures, crosswind_mps: float | None, shallow_final: bool) -> str:
+    """One line for the operator's log: the planning-time crosswind (``crosswind_mps`` towards
+    the runway's right, None: no valid estimate) and what the wind-scheduled features ``flown``
+    (already ``scheduled``) chose from it, so a landing's record says which limits it flew.
+    Degrees and m/s: this is text for people."""
+    parts = ["no valid wind estimate at planning" if crosswind_mps is None else
+             f"planning crosswind {abs(crosswind_mps):.1f} m/s from the "
+             f"{'left' if crosswind_mps >= 0.0 else 'right'}"]
+    if flown.max_final_glide_rad > 0.0:
+        parts.append(f"final no steeper than {math.degrees(flown.max_final_glide_rad):.1f} deg"
+                     if shallow_final else "the configured final (glide limit not applied)")
+    if flown.balk_roll_rad > 0.0:
+        slope = (f"+ {math.degrees(flown.balk_roll_per_m):.1f} deg/m"
+                 if flown.balk_roll_per_m > 0.0 else "flat")
+        parts.append(f"balk limit {math.degrees(flown.balk_roll_rad):.1f} deg {slope}")
+    return ", ".join(parts)

@@ -22,6 +22,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from crosswind.guidance.controller import ControllerOutput, LandingController
+from crosswind.guidance.features import plan_summary
 from crosswind.guidance.landing.machine import LandingPhase
 from crosswind.guidance.wind import WindEstimate, WindTracker
 from crosswind.mavlink.commands import CommandResult
@@ -400,11 +401,12 @@ class Daemon:
         assert self.session is not None
         self._refusals_at_engage = self.session.commands.refusals
         self._refusals_pending = False
-        pattern = self.controller.pattern
+        pattern, cfg = self.controller.pattern, self.controller.config
         self._statustext(f"crosswind: landing engaged, CASE {int(pattern.case)}, "
                          f"R {pattern.radius_m:.0f} m")
-        log.info("landing engaged (%s): CASE %d radius %.1f m", reason, pattern.case,
-                 pattern.radius_m)
+        log.info("landing engaged (%s): CASE %d radius %.1f m; %s", reason, pattern.case,
+                 pattern.radius_m, plan_summary(cfg.features, cfg.planning_crosswind_mps,
+                                                cfg.shallow_final))
 
     def _current_wind(self) -> WindEstimate | None:
         """The wind handed to the guidance per CW_WIND_SRC."""
