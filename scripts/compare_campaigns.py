@@ -26,14 +26,14 @@ def _cells(dirs: list[str], runs: int | None = None) -> dict[tuple[bool, float, 
 
 def table(before: dict[tuple[bool, float, str], Cell],
           after: dict[tuple[bool, float, str], Cell]) -> str:
-    cols = ("crosswind m/s", "mode", "runs", "window pass", "go-around", "balked after G",
-            "crash", "landed and stopped")
+    cols = ("crosswind m/s", "mode", "runs", "window pass", "go-around",
+            "early go-around (forecast)", "balked after G", "crash", "landed and stopped")
     rows = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
     for key in sorted(set(before) & set(after)):
         b, a = before[key], after[key]
         wind = f"{key[1]:g} (field)" if key[0] else f"{key[1]:g}"
         rates = [f"{100 * getattr(b, k).value:.1f} -> {100 * getattr(a, k).value:.1f}"
-                 for k in ("passed", "go_around", "balked", "crash", "landed")]
+                 for k in ("passed", "go_around", "early", "balked", "crash", "landed")]
         rows.append("| " + " | ".join((wind, key[2], f"{b.runs} / {a.runs}", *rates)) + " |")
     return "\n".join(rows) + "\n"
 

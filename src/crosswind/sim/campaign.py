@@ -248,7 +248,7 @@ def run_one(task: RunTask) -> dict[str, Any]:
         "field": task.field, "index": task.index, "seed": task.seed,
         "draws": json.loads(json.dumps(dataclasses.asdict(d))),
         "decision": decision, "window": first, "windows": len(rep["windows"]),
-        "go_arounds": rep["go_arounds"], "balked": rep["balked"],
+        "go_arounds": rep["go_arounds"], "early": rep["early"], "balked": rep["balked"],
         "crashed": rep["crash_reason"] is not None,
         "crash_reason": rep["crash_reason"], "touchdown": rep["touchdown"], "stop": rep["stop"],
         "saturated_s": rep["saturated_s"], "airborne_s": rep["airborne_s"],

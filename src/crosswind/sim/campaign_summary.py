@@ -69,6 +69,7 @@ class Cell:
     runs: int
     passed: Rate
     go_around: Rate
+    early: Rate  # went around (or handed back) before G on the window forecast: CW_WIN_PREDICT
     balked: Rate  # went around (or handed back) between G and touchdown: CW_BALK_ROLL
     crash: Rate
     landed: Rate  # stopped on the runway, no crash
@@ -99,6 +100,8 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[Cell]:
             mode=mode, crosswind_mps=wind, field=field, runs=n,
             passed=Rate(sum(r["decision"] == "land" for r in rs), n),
             go_around=Rate(sum(r["go_arounds"] > 0 for r in rs), n),
+            # Records from before the forecast was counted have no "early": it was off in all.
+            early=Rate(sum(r.get("early", 0) > 0 for r in rs), n),
             # Records from before the balk existed have no "balked": none balked then.
             balked=Rate(sum(r.get("balked", 0) > 0 for r in rs), n),
             crash=Rate(sum(bool(r["crashed"]) for r in rs), n),
@@ -125,7 +128,8 @@ def _num(v: float, fmt: str) -> str:
     return "-" if not math.isfinite(v) else format(v, fmt)
 
 
-COLUMNS = ("crosswind m/s", "mode", "runs", "window pass", "go-around", "balked after G",
+COLUMNS = ("crosswind m/s", "mode", "runs", "window pass", "go-around",
+           "early go-around (forecast)", "balked after G",
            "crash", "landed and stopped",
            "median abs lateral at G m", "median abs height at G m",
            "median abs airspeed at G m/s", "diff. throttle saturated")
@@ -137,7 +141,7 @@ def markdown_table(cells: Sequence[Cell]) -> str:
     for c in cells:
         rows.append("| " + " | ".join((
             _condition(c), c.mode, str(c.runs), c.passed.text(), c.go_around.text(),
-            c.balked.text(), c.crash.text(), c.landed.text(), _num(c.median_abs_lateral_m, ".1f"),
+            c.early.text(), c.balked.text(), c.crash.text(), c.landed.text(), _num(c.median_abs_lateral_m, ".1f"),
             _num(c.median_abs_height_m, ".1f"), _num(c.median_abs_airspeed_mps, ".1f"),
             _num(100 * c.mean_saturated_share, ".0f") + " %",
         )) + " |")
@@ -149,13 +153,13 @@ def csv_table(cells: Sequence[Cell]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["crosswind_mps", "field", "mode", "runs",
-                *(f"{k}{s}" for k in ("pass", "go_around", "balked", "crash", "landed")
+                *(f"{k}{s}" for k in ("pass", "go_around", "early", "balked", "crash", "landed")
                   for s in ("", "_lo", "_hi")),
                 "median_abs_lateral_m", "median_abs_height_m", "median_abs_airspeed_mps",
                 "mean_saturated_share", "median_wall_s"])
     for c in cells:
         rates = []
-        for r in (c.passed, c.go_around, c.balked, c.crash, c.landed):
+        for r in (c.passed, c.go_around, c.early, c.balked, c.crash, c.landed):
             lo, hi = r.interval
             rates += [f"{r.value:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
         w.writerow([f"{c.crosswind_mps:g}", int(c.field), c.mode, c.runs, *rates,

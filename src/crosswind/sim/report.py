@@ -80,6 +80,7 @@ class LandingReport:
     final_phase: str
     windows: tuple[WindowCheck, ...]
     go_arounds: int
+    early: int  # go-arounds / hand-backs before G on the window forecast (CW_WIN_PREDICT)
     balked: int  # go-arounds / hand-backs from between G and touchdown (CW_BALK_ROLL)
     touchdown: Touchdown | None
     crash_reason: str | None
@@ -181,6 +182,9 @@ def build_report(flight: Flight) -> LandingReport:
         go_arounds=sum(ev.phase_to is LandingPhase.GO_AROUND for ev in flight.events),
         balked=sum(ev.phase_from in BALKABLE_PHASES and ev.phase_to in _BALK_TO
                    for ev in flight.events),
+        # Before G the only abort is the forecast's: the window itself is checked at G.
+        early=sum(ev.phase_from is LandingPhase.APPROACH and ev.phase_to in _BALK_TO
+                  and ev.window is None for ev in flight.events),
         touchdown=_touchdown(flight),
         crash_reason=flight.crash_reason,
         stop=_stop(flight),
@@ -220,7 +224,8 @@ def format_text(r: LandingReport) -> str:
             f"   truth    {_f(t.lateral_m):>10}{_f(t.height_m):>10}{_f(t.airspeed_mps):>14}",
         ]
     balked = f" ({r.balked} balked after G)" if r.balked else ""
-    lines.append(f"go-arounds: {r.go_arounds}{balked}")
+    early = f" ({r.early} early, on the window forecast)" if r.early else ""
+    lines.append(f"go-arounds: {r.go_arounds}{early}{balked}")
     td = r.touchdown
     if td is None:
         lines.append("touchdown: none")
