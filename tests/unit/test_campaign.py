@@ -231,6 +231,14 @@ def test_summary_counts_first_window_go_arounds_and_crashes() -> None:
     (cell,) = summarise(recs)
     assert (cell.passed.count, cell.go_around.count, cell.crash.count, cell.runs) == (2, 1, 1, 4)
     assert cell.median_abs_lateral_m == 4.0  # |-2|, |4|, |30|: the run without G is left out
+    assert cell.early.count == 0  # records without "early" (from before it was counted)
+    recs[3]["early"], recs[3]["go_arounds"] = 1, 1  # went around on the forecast, never at G
+    (cell,) = summarise(recs)
+    assert (cell.early.count, cell.go_around.count) == (1, 2)
+    head, _, row = markdown_table([cell]).splitlines()
+    col = dict(zip(head.split(" | "), row.split(" | "), strict=True))
+    assert col["early go-around (forecast)"].startswith("25 % [")
+    assert col["go-around"].startswith("50 % [")
     assert cell.mean_saturated_share == pytest.approx(0.1)
     lo, hi = wilson(2, 4)
     assert f"50 % [{100 * lo:.0f}, {100 * hi:.0f}]" in markdown_table([cell])

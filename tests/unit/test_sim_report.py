@@ -112,6 +112,21 @@ def test_window_estimate_from_the_event_truth_from_the_record(pattern: LandingPa
     assert "touchdown at 8.0 s: 120.0 m past the threshold, +2.0 m right (on the runway)" in text
 
 
+def test_go_arounds_are_told_apart_early_on_the_forecast_at_g_and_balked(
+        pattern: LandingPattern) -> None:
+    P = LandingPhase
+    forecast = LandingEvent(EventKind.WINDOW_PREDICTED_MISS, P.APPROACH, P.GO_AROUND,
+                            "window predicted to be missed at G (lateral 9.0 m > 6.0 m): go "
+                            "around early to A", 2.0)
+    last = LandingEvent(EventKind.HAND_BACK, P.APPROACH, P.HAND_BACK, "predicted ... hand back "
+                        "early", 6.0)
+    balk = LandingEvent(EventKind.BALKED_LANDING, P.FLARING, P.GO_AROUND, "balked", 5.0)
+    r = build_report(_flight(pattern, [forecast, _window(pattern, False, 3.5), balk, last]))
+    assert (r.go_arounds, r.early, r.balked) == (3, 2, 1)  # the hand-back is no go-around
+    assert "go-arounds: 3 (2 early, on the window forecast) (1 balked after G)" in format_text(r)
+    assert json.loads(to_json(r))["early"] == 2
+
+
 def test_without_truth_columns_the_report_uses_the_estimate_and_says_unknown(
         pattern: LandingPattern) -> None:
     r = build_report(_flight(pattern, [_window(pattern, True, 3.0)], truth=False))
