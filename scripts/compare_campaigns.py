@@ -15,7 +15,7 @@ import pathlib
 import sys
 
 from crosswind.sim.campaign import read_results
-from crosswind.sim.campaign_summary import Cell, summarise
+from crosswind.sim.campaign_summary import RATES, Cell, summarise
 
 
 def _cells(dirs: list[str], runs: int | None = None) -> dict[tuple[bool, float, str], Cell]:
@@ -33,7 +33,7 @@ def table(before: dict[tuple[bool, float, str], Cell],
         b, a = before[key], after[key]
         wind = f"{key[1]:g} (field)" if key[0] else f"{key[1]:g}"
         rates = [f"{100 * getattr(b, k).value:.1f} -> {100 * getattr(a, k).value:.1f}"
-                 for k in ("passed", "go_around", "early", "balked", "crash", "landed")]
+                 for k in RATES]
         rows.append("| " + " | ".join((wind, key[2], f"{b.runs} / {a.runs}", *rates)) + " |")
     return "\n".join(rows) + "\n"
 

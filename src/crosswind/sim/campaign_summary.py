@@ -128,6 +128,9 @@ def _num(v: float, fmt: str) -> str:
     return "-" if not math.isfinite(v) else format(v, fmt)
 
 
+RATES = ("passed", "go_around", "early", "balked", "crash", "landed")
+"""The Cell's rates in table order (markdown, CSV and scripts/compare_campaigns.py)."""
+
 COLUMNS = ("crosswind m/s", "mode", "runs", "window pass", "go-around",
            "early go-around (forecast)", "balked after G",
            "crash", "landed and stopped",
@@ -140,8 +143,8 @@ def markdown_table(cells: Sequence[Cell]) -> str:
     rows = ["| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
     for c in cells:
         rows.append("| " + " | ".join((
-            _condition(c), c.mode, str(c.runs), c.passed.text(), c.go_around.text(),
-            c.early.text(), c.balked.text(), c.crash.text(), c.landed.text(), _num(c.median_abs_lateral_m, ".1f"),
+            _condition(c), c.mode, str(c.runs), *(getattr(c, k).text() for k in RATES),
+            _num(c.median_abs_lateral_m, ".1f"),
             _num(c.median_abs_height_m, ".1f"), _num(c.median_abs_airspeed_mps, ".1f"),
             _num(100 * c.mean_saturated_share, ".0f") + " %",
         )) + " |")
@@ -153,13 +156,13 @@ def csv_table(cells: Sequence[Cell]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["crosswind_mps", "field", "mode", "runs",
-                *(f"{k}{s}" for k in ("pass", "go_around", "early", "balked", "crash", "landed")
+                *(f"{'pass' if k == 'passed' else k}{s}" for k in RATES
                   for s in ("", "_lo", "_hi")),
                 "median_abs_lateral_m", "median_abs_height_m", "median_abs_airspeed_mps",
                 "mean_saturated_share", "median_wall_s"])
     for c in cells:
         rates = []
-        for r in (c.passed, c.go_around, c.early, c.balked, c.crash, c.landed):
+        for r in (getattr(c, k) for k in RATES):
             lo, hi = r.interval
             rates += [f"{r.value:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
         w.writerow([f"{c.crosswind_mps:g}", int(c.field), c.mode, c.runs, *rates,
