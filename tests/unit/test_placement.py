@@ -272,3 +272,9 @@ def test_the_plan_summary_says_what_the_planning_wind_chose(spec: LandingSpec) -
     paper = make_config(spec, LIMITS, PatternMode.LL)
     assert plan_summary(paper.features, paper.planning_crosswind_mps, paper.shallow_final) == \
         "no valid wind estimate at planning"
+    # The trochoidal entry needs the valid estimate too.
+    air = WindFeatures(trochoidal=True)
+    assert plan_summary(air, 2.0, False) == ("planning crosswind 2.0 m/s from the left, entry "
+                                             "and go-around in the air mass")
+    assert plan_summary(air, None, False) == ("no valid wind estimate at planning, entry and "
+                                              "go-around over the ground")

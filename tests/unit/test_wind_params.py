@@ -17,7 +17,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 SPEC = spec_from_mapping(yaml.safe_load(
     (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 LIMITS = AircraftLimits()
-SWITCHES = ("CW_WIND_RMIN", "CW_FF_ENABLE", "CW_FEAS_ENABLE", "CW_WIND_PLACE", "CW_WIN_PREDICT")
+SWITCHES = ("CW_WIND_RMIN", "CW_FF_ENABLE", "CW_FEAS_ENABLE", "CW_WIND_PLACE", "CW_WIN_PREDICT",
+            "CW_TROCHOID")
 
 
 def test_every_switch_is_documented_short_enough_and_off_by_default() -> None:
@@ -49,7 +50,7 @@ def test_switches_and_tunables_reach_the_features() -> None:
                                       glide_min_crosswind_mps=4.5,
                                       balk_roll_per_m=math.radians(2.0),
                                       balk_slope_max_crosswind_mps=1.5, range_landing=True,
-                                      max_crab_rad=math.radians(40.0))
+                                      max_crab_rad=math.radians(40.0), trochoidal=True)
     assert s.wind_source == "estimator"
 
 

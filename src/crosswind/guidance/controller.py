@@ -37,9 +37,8 @@ from crosswind.guidance.landing.pattern import (
 from crosswind.guidance.landing.placement import (
     crab_speeds,
     crosswind_right_mps,
-    extend_final,
-    final_shortfall_m,
     place_side,
+    settled_pattern,
     shallow_final,
 )
 from crosswind.guidance.landing.predict import PredictorState, forecast_window
@@ -50,9 +49,10 @@ from crosswind.guidance.landing.range_height import (
     update_offset,
 )
 from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
-from crosswind.guidance.legs import Leg, leg_armed, leg_complete
+from crosswind.guidance.legs import Leg, leg_armed, leg_complete, seen_by
 from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState, GuidanceCommand
+from crosswind.guidance.trochoid import anchored, follow_in_air, wind_frame_entry_legs
 from crosswind.guidance.wind import WindEstimate, usable
 
 DEFAULT_FLARE_BANK_RAD = math.radians(1.0)
@@ -110,6 +110,9 @@ class ControllerConfig:
     # moved the final back.
     planning_crosswind_mps: float | None = None
     shallow_final: bool = False
+    # The valid planning-time wind the entry and go-around paths are drawn in
+    # (features.trochoidal; trochoid.py); None: over the ground.
+    air_wind: WindEstimate | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,31 +179,11 @@ def make_config(
     if pattern is None:
         pattern = plan(spec)
     if f.place_for_wind:
-        pattern = _extended(pattern, plan_limits, pattern_mode, radius_m, acceptance_radius_m,
-                            g, f, w)
+        pattern = settled_pattern(pattern, plan_limits, pattern_mode, radius_m,
+                                  acceptance_radius_m, g, f.course_tau_s, f.feedforward, w)
     return ControllerConfig(pattern, g, limits.max_bank_rad, flare_max_bank_rad,
                             features=f.scheduled(xw), planning_crosswind_mps=xw,
-                            shallow_final=shallow)
-
-
-def _extended(
-    pattern: LandingPattern, limits: AircraftLimits, mode: PatternMode, radius_m: float | None,
-    acceptance_radius_m: float, gains: VFGains, f: WindFeatures, wind: WindEstimate | None,
-) -> LandingPattern:
-    """The pattern with a final long enough to settle (placement.py); the original one when it
-    already is, or when the longer pattern cannot be built (its radius rules fail)."""
-    spec = pattern.spec
-    ends = [s.end for s in pattern.segments if s.kind == "helix"]
-    start = spec.runway.along_m(ends[0] if ends else spec.wp("E").position_ned)
-    short = final_shortfall_m(spec, start, pattern.radius_m, wind, gains, f.course_tau_s,
-                              f.feedforward, limits.max_wind_mps)
-    if short <= 0.0:
-        return pattern
-    try:
-        return build_pattern(extend_final(spec, short), limits, mode, radius_m,
-                             acceptance_radius_m=acceptance_radius_m)
-    except GuidanceError:
-        return pattern
+                            shallow_final=shallow, air_wind=w if f.trochoidal else None)
 
 
 BALK_CLIMB_OUT_M = 200.0
@@ -223,8 +206,15 @@ def _start_route(
         v = max(aircraft.airspeed_mps, config.pattern.spec.flare.touchdown_airspeed_mps)
         climb = (Leg(BALK_LEG, Line.through(p0, p1, v), HalfPlane(p1, u)),)
         aircraft = replace(aircraft, position_ned=p1, velocity_ned=(u[0] * v, u[1] * v, 0.0))
-    start = climb + entry_legs(config.pattern, aircraft, config.turn_radius_m, prefix=prefix,
-                               allow_direct_join=prefix == "entry")
+    join = prefix == "entry"
+    # In the air mass when asked; after a climb-out, from its end (_advance anchors the air
+    # mass when the aircraft gets there).
+    entry = wind_frame_entry_legs(config.pattern, aircraft, config.air_wind,
+                                  config.turn_radius_m, prefix=prefix, allow_direct_join=join)
+    if entry is None:
+        entry = entry_legs(config.pattern, aircraft, config.turn_radius_m, prefix=prefix,
+                           allow_direct_join=join)
+    start = climb + entry
     return start + config.pattern.legs, len(start)
 
 
@@ -242,18 +232,21 @@ def _advance(
 ) -> ControllerState:
     """Switch legs past every exit the aircraft has crossed (the last leg is held); check the
     window when the leg ending at G completes."""
-    pos = aircraft.position_ned
     idx, armed, memory, window = cs.leg_index, cs.armed, cs.helix_memory, cs.gate_window
-    gate = cs.route_start + config.pattern.gate_index
-    while idx < len(cs.route) - 1:
-        leg = cs.route[idx]
+    route, gate = cs.route, cs.route_start + config.pattern.gate_index
+    while idx < len(route) - 1:
+        leg = route[idx]
+        pos = seen_by(leg, aircraft).position_ned
         armed = leg_armed(leg, pos, armed)
         if not leg_complete(leg, pos, armed):
             break
         if idx == gate and window is None:
             window = _window(config, aircraft)
         idx, armed, memory = idx + 1, False, None
-    return replace(cs, leg_index=idx, armed=armed, helix_memory=memory, gate_window=window)
+        if leg.air_mass is None:  # an air-mass path after a balk's climb-out starts now
+            route = anchored(route, idx, aircraft.time_s)
+    return replace(cs, route=route, leg_index=idx, armed=armed, helix_memory=memory,
+                   gate_window=window)
 
 
 def _window(config: ControllerConfig, aircraft: AircraftState) -> WindowResult:
@@ -398,7 +391,7 @@ def _followed_leg(config: ControllerConfig, cs: ControllerState, aircraft: Aircr
         return leg
     nxt = cs.route[cs.leg_index + 1]
     if (isinstance(leg.primitive, Line) or not isinstance(nxt.primitive, Line)
-            or leg.exit_plane is None or not cs.armed):
+            or leg.exit_plane is None or not cs.armed or leg.air_mass is not None):
         return leg
     remaining = -leg.exit_plane.signed_distance(aircraft.position_ned)
     return nxt if 0.0 <= remaining < aircraft.ground_speed_mps * f.rollout_s else leg
@@ -414,11 +407,16 @@ def _setpoints(
     if phase in _FOLLOWED:
         leg = _followed_leg(config, cs, aircraft)
         current = leg is cs.route[cs.leg_index]
-        cmd, memory = follow(leg.primitive, aircraft, config.gains,
-                             cs.helix_memory if current else None)
+        if leg.air_mass is not None:  # an entry / go-around leg drawn in the air mass
+            f = config.features
+            cmd, memory = follow_in_air(leg, aircraft, config.gains,
+                                        f.course_tau_s if f.feedforward else None), None
+        else:
+            cmd, memory = follow(leg.primitive, aircraft, config.gains,
+                                 cs.helix_memory if current else None)
+            cmd = _shaped(config, leg, aircraft, cmd, wind,
+                          cs.leg_index <= cs.route_start + config.pattern.gate_index)
         memory = memory if current else cs.helix_memory
-        cmd = _shaped(config, leg, aircraft, cmd, wind,
-                      cs.leg_index <= cs.route_start + config.pattern.gate_index)
         # A balked landing keeps the wings level (the flare's bank limit) until it is back
         # above the flare height: a bank near the runway puts a tip on it.
         low_balk = (leg.name == BALK_LEG and aircraft.altitude_m <= p.flare.start_altitude_m)

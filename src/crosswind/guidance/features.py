@@ -67,6 +67,10 @@ class WindFeatures:
         commands, which the autopilot flies on its own estimate (as ArduPlane's
         RNGFND_LANDING corrects its landing height). Assumes the ground under the short
         approach is level with the runway.
+        trochoidal: draw the entry and go-around Dubins paths in the air mass of the valid
+        planning-time wind (trochoid.py: constant-bank arcs sized for the airspeed, trochoids
+        over the ground); without a valid estimate, after a balk's climb-out, or when no
+        wind-frame path reaches A, the ground path of section 4.1.
     """
 
     wind_radius: bool = False
@@ -89,6 +93,7 @@ class WindFeatures:
     glide_min_crosswind_mps: float = 0.0
     max_crab_rad: float = 0.0
     range_landing: bool = False
+    trochoidal: bool = False
 
     def __post_init__(self) -> None:
         for name in ("course_tau_s", "predict_horizon_s", "predict_persist_s"):
@@ -155,4 +160,7 @@ def plan_summary(flown: WindFeatures, crosswind_mps: float | None, shallow_final
         slope = (f"+ {math.degrees(flown.balk_roll_per_m):.1f} deg/m"
                  if flown.balk_roll_per_m > 0.0 else "flat")
         parts.append(f"balk limit {math.degrees(flown.balk_roll_rad):.1f} deg {slope}")
+    if flown.trochoidal:
+        parts.append("entry and go-around over the ground" if crosswind_mps is None else
+                     "entry and go-around in the air mass")
     return ", ".join(parts)

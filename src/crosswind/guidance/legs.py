@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from crosswind.guidance.airmass import AirMass
 from crosswind.guidance.geometry import GuidanceError, HalfPlane, Vec3, horizontal_distance
 from crosswind.guidance.primitives import Primitive
+from crosswind.guidance.state import AircraftState
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,6 +26,8 @@ class Leg:
     during this leg (the paper's states 1 -> 2 and 4 -> 5 of section 4.1): needed for arcs longer
     than pi, whose exit plane is already "crossed" when the arc begins. The manager keeps the
     armed flag; ``leg_complete`` takes it.
+    air_mass: the leg (primitive, exit plane, target) is drawn in this drifting frame, not over
+    the ground (airmass.py; the trochoidal entry); None: over the ground.
     """
 
     name: str
@@ -32,6 +36,7 @@ class Leg:
     target: Vec3 | None = None
     acceptance_radius_m: float | None = None
     arm_first: bool = False
+    air_mass: AirMass | None = None
 
     def __post_init__(self) -> None:
         if self.exit_plane is None and self.target is None:
@@ -43,6 +48,11 @@ class Leg:
                 f"leg {self.name!r}: acceptance_radius_m must be > 0 with a target, "
                 f"got {self.acceptance_radius_m!r}"
             )
+
+
+def seen_by(leg: Leg, state: AircraftState) -> AircraftState:
+    """The aircraft in the frame ``leg`` is drawn in (the air mass, or the ground as is)."""
+    return state if leg.air_mass is None else leg.air_mass.state(state)
 
 
 def leg_armed(leg: Leg, position_ned: Vec3, armed: bool) -> bool:

@@ -11,9 +11,9 @@ read when a landing pattern is planned, so during a landing they are stored and 
 the next pattern, never mid-approach. LIVE parameters take effect at once.
 
 The wind-aware features beyond the paper (CW_WIND_SRC, CW_WIND_RMIN, CW_FF_*, CW_FEAS_*,
-CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_ROLL, CW_UNSTAB_ROLL,
-CW_GLIDE_MAX, CW_CRAB_MAX) are switches, all OFF by default until a campaign shows they help;
-with them off the guidance is the paper's.
+CW_WIND_PLACE, CW_WIN_PREDICT, CW_PRED_*, CW_ALT_LEAD, CW_BALK_*, CW_UNSTAB_ROLL, CW_GLIDE_*,
+CW_CRAB_MAX, CW_RNG_LAND, CW_TROCHOID) are switches, all OFF by default until a campaign shows
+they help; with them off the guidance is the paper's.
 """
 
 from __future__ import annotations
@@ -149,6 +149,8 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
            "of E, F, G raised so the planning-time crosswind needs no more crab (0 off)"),
         _p("CW_RNG_LAND", int(f.range_landing), 0, 1, "", "1: from G to touchdown, correct "
            "the height by a downward rangefinder (DISTANCE_SENSOR) when it has a return"),
+        _p("CW_TROCHOID", int(f.trochoidal), 0, 1, "", "1: entry and go-around Dubins paths "
+           "in the air mass of the estimated wind (constant-bank arcs, trochoids over ground)"),
     ]
 
 
@@ -234,6 +236,7 @@ def wind_features(values: Mapping[str, float]) -> WindFeatures:
         glide_min_crosswind_mps=values.get("CW_GLIDE_XW", d.glide_min_crosswind_mps),
         max_crab_rad=math.radians(values.get("CW_CRAB_MAX", 0.0)),
         range_landing=on("CW_RNG_LAND"),
+        trochoidal=on("CW_TROCHOID"),
         rollout_s=values.get("CW_FF_ROLLOUT", d.rollout_s),
         altitude_lead_s=values.get("CW_ALT_LEAD", d.altitude_lead_s),
     )

@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from crosswind.guidance.dubins import Pose2D, shortest_path
+from crosswind.guidance.airmass import AirMass
+from crosswind.guidance.dubins import DubinsPath, Pose2D, shortest_path
 from crosswind.guidance.geometry import HalfPlane, course_vector, wrap_pi
 from crosswind.guidance.legs import Leg
 from crosswind.guidance.primitives import Line, Orbit, Primitive
@@ -42,16 +43,29 @@ def entry_legs(
     Arcs longer than pi R arm their exit plane first.
     """
     r = radius if radius is not None else (pattern.radius_m or pattern.min_radius.radius_m)
-    a = pattern.spec.wp("A")
-    near = math.hypot(state.position_ned[0] - a.position_ned[0],
-                      state.position_ned[1] - a.position_ned[1]) <= 0.5 * r
-    aligned = abs(wrap_pi(state.course_rad - pattern.start_course_rad)) <= DIRECT_JOIN_COURSE_RAD
-    if allow_direct_join and near and aligned:
+    if allow_direct_join and joins_directly(pattern, state, r):
         return ()
+    a = pattern.spec.wp("A")
     start = Pose2D(state.position_ned[0], state.position_ned[1], state.course_rad)
     end = Pose2D(a.position_ned[0], a.position_ned[1], pattern.start_course_rad)
-    path = shortest_path(start, end, r)
-    h, v = a.altitude_m, a.airspeed_mps
+    return path_legs(shortest_path(start, end, r), a.altitude_m, a.airspeed_mps, prefix)
+
+
+def joins_directly(pattern: LandingPattern, state: AircraftState, radius_m: float) -> bool:
+    """Within half a turn radius of A and DIRECT_JOIN_COURSE_RAD of its course: fly A-B."""
+    a = pattern.spec.wp("A")
+    near = math.hypot(state.position_ned[0] - a.position_ned[0],
+                      state.position_ned[1] - a.position_ned[1]) <= 0.5 * radius_m
+    return near and (abs(wrap_pi(state.course_rad - pattern.start_course_rad))
+                     <= DIRECT_JOIN_COURSE_RAD)
+
+
+def path_legs(path: DubinsPath, height_m: float, airspeed_mps: float, prefix: str,
+              air_mass: AirMass | None = None) -> tuple[Leg, ...]:
+    """One leg per Dubins segment (shorter than MIN_SEGMENT_M dropped), level at ``height_m``;
+    the path and the legs are drawn in ``air_mass`` when given (trochoid.py). Arcs longer
+    than pi R arm their exit plane first."""
+    h, v, r = height_m, airspeed_mps, path.radius
     legs: list[Leg] = []
     for k, seg in enumerate(path.segments):
         if seg.length_m < MIN_SEGMENT_M:
@@ -65,5 +79,5 @@ def entry_legs(
             prim = Orbit((seg.centre[0], seg.centre[1], -h), r, seg.direction, v)
         legs.append(Leg(f"{prefix} {k + 1} {seg.kind}", prim,
                         HalfPlane(p1, course_vector(seg.end.course)),
-                        arm_first=seg.length_m > math.pi * r))
+                        arm_first=seg.length_m > math.pi * r, air_mass=air_mass))
     return tuple(legs)

@@ -45,7 +45,8 @@ from dataclasses import replace
 from crosswind.guidance.feedforward import steady_orbit_offset
 from crosswind.guidance.follow import VFGains
 from crosswind.guidance.geometry import GuidanceError
-from crosswind.guidance.landing.spec import LandingSpec, Waypoint
+from crosswind.guidance.landing.pattern import LandingPattern, PatternMode, build_pattern
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, Waypoint
 from crosswind.guidance.wind import WindEstimate, usable
 
 MIN_CROSSWIND_MPS = 1.0
@@ -224,6 +225,28 @@ def extend_final(spec: LandingSpec, extra_m: float) -> LandingSpec:
                                          for w in spec.waypoints))
 
 
+def settled_pattern(
+    pattern: LandingPattern, limits: AircraftLimits, mode: PatternMode, radius_m: float | None,
+    acceptance_radius_m: float, gains: VFGains, course_tau_s: float, feedforward: bool,
+    wind: WindEstimate | None,
+) -> LandingPattern:
+    """``pattern`` with a final long enough to settle (final_shortfall_m, extend_final); the
+    original one when it already is, or when the longer pattern cannot be built (its radius
+    rules fail)."""
+    spec = pattern.spec
+    ends = [s.end for s in pattern.segments if s.kind == "helix"]
+    start = spec.runway.along_m(ends[0] if ends else spec.wp("E").position_ned)
+    short = final_shortfall_m(spec, start, pattern.radius_m, wind, gains, course_tau_s,
+                              feedforward, limits.max_wind_mps)
+    if short <= 0.0:
+        return pattern
+    try:
+        return build_pattern(extend_final(spec, short), limits, mode, radius_m,
+                             acceptance_radius_m=acceptance_radius_m)
+    except GuidanceError:
+        return pattern
+
+
 __all__ = [
     "crab_speeds",
     "crosswind_right_mps",
@@ -232,6 +255,7 @@ __all__ = [
     "mirror_spec",
     "pattern_side",
     "place_side",
+    "settled_pattern",
     "settling_distance_m",
     "shallow_final",
     "side_for_wind",
