@@ -243,3 +243,18 @@ def test_a_go_around_after_a_balk_drifts_from_the_end_of_its_climb_out(spec: Lan
     assert mass is not None and mass.epoch_s == pytest.approx(t_switch)
     assert t_switch - seen[k][0] > 10.0  # the climb-out took its time
     assert "A-B" in names[first_air:]  # and the air-mass path led back to the pattern
+
+
+def test_a_clock_that_goes_back_restarts_the_drift_instead_of_jumping_the_path(
+        spec: LandingSpec) -> None:
+    # The autopilot's boot time restarts after a reboot in flight: a negative age would put
+    # the air-mass path hundreds of metres upwind at once.
+    w = _wind(0.0, 7.0)
+    ctrl = LandingController(spec, AircraftLimits(), wind=w,
+                             features=WindFeatures(trochoidal=True))
+    s = _state(500.0)
+    ctrl.update(s, w)
+    assert ctrl.state is not None and ctrl.state.route[0].air_mass == AirMass(0.0, 7.0, 500.0)
+    ctrl.update(AircraftState(3.0, s.position_ned, s.velocity_ned, 13.0, math.pi), w)
+    assert ctrl.state.route[0].air_mass == AirMass(0.0, 7.0, 3.0)
+    assert ctrl.state.leg_index == 0

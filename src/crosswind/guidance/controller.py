@@ -234,6 +234,9 @@ def _advance(
     window when the leg ending at G completes."""
     idx, armed, memory, window = cs.leg_index, cs.armed, cs.helix_memory, cs.gate_window
     route, gate = cs.route, cs.route_start + config.pattern.gate_index
+    mass = route[idx].air_mass
+    if mass is not None and aircraft.time_s < mass.epoch_s:  # the clock went back (reboot)
+        route = anchored(route, idx, aircraft.time_s)
     while idx < len(route) - 1:
         leg = route[idx]
         pos = seen_by(leg, aircraft).position_ned
