@@ -149,3 +149,25 @@ def test_in_light_gusty_wind_the_balk_slope_lands_what_the_flat_limit_goes_aroun
     flat = _fly(s, **{**EIGHTH_ROUND, "CW_BALK_SLP_XW": 0.5})
     (balk,) = [e for e in flat.events if e.kind is EventKind.BALKED_LANDING]
     assert "beyond 4.0 deg" in balk.reason
+
+
+def _back_on_the_pattern(f: Flight) -> tuple[float, float | None]:
+    """(time the first go-around starts, time the aircraft is back on A-B or None)."""
+    t = f.series["t"]
+    first = next(i for i, n in enumerate(f.leg) if n.startswith("go-around"))
+    back = next((float(t[i]) for i in range(first, len(t)) if f.leg[i] == "A-B"), None)
+    return float(t[first]), back
+
+
+def test_in_strong_wind_the_go_around_in_the_air_mass_is_back_on_the_pattern_sooner() -> None:
+    # x7/helix/0 misses the window at G (262 s, lateral). Over the ground the way back to A
+    # is drawn with arcs for 13 + 8 m/s and is still flying its last one 100 s later; in the
+    # air mass (constant-bank arcs at the airspeed) it is back on A-B in under a minute.
+    s = _draw("x7/helix/0", duration_s=360.0)
+    ground, air = _fly(s, **EIGHTH_ROUND), _fly(s, **EIGHTH_ROUND, CW_TROCHOID=1)
+    g_start, g_back = _back_on_the_pattern(ground)
+    a_start, a_back = _back_on_the_pattern(air)
+    assert g_start == pytest.approx(a_start) == pytest.approx(262.0, abs=1.0)
+    assert g_back is None
+    assert a_back is not None and a_back - a_start < 60.0
+    assert ground.crash_reason is None and air.crash_reason is None
