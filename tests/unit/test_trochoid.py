@@ -151,6 +151,19 @@ def test_entry_legs_are_drawn_in_the_air_mass_of_a_valid_wind_only(spec: Landing
     assert wind_frame_entry_legs(ctrl.pattern, _state(), None) is None
 
 
+def test_starting_at_a_joins_a_b_directly_as_over_the_ground(spec: LandingSpec) -> None:
+    # The campaigns start within 20 m of A: the same direct join with either path, although
+    # the air radius (~47 m) is well below the ground one.
+    ctrl = LandingController(spec, AircraftLimits())
+    a = spec.wp("A").position_ned
+    course = ctrl.pattern.start_course_rad
+    s = AircraftState(0.0, (a[0] + 20.0, a[1] - 20.0, a[2]),
+                      (13.0 * math.cos(course), 13.0 * math.sin(course), 0.0), 13.0)
+    assert air_radius(ctrl.pattern) < 2.0 * math.hypot(20.0, 20.0)
+    assert wind_frame_entry_legs(ctrl.pattern, s, _wind(0.0, 7.0)) == ()
+    assert wind_frame_entry_legs(ctrl.pattern, s, _wind(0.0, 7.0), allow_direct_join=False)
+
+
 def test_anchoring_moves_the_shared_air_mass_and_nothing_else() -> None:
     mass, other = AirMass(0.0, 5.0, 0.0), AirMass(1.0, 0.0, 0.0)
     line = Line.through((0.0, 0.0, -10.0), (100.0, 0.0, -10.0), 13.0)

@@ -111,9 +111,13 @@ def wind_frame_entry_legs(
     if w is None:
         return None
     a = pattern.spec.wp("A")
-    r = air_radius(pattern, radius_m)
-    if allow_direct_join and joins_directly(pattern, state, r):
+    # Joining A-B directly is decided as for the ground path, so that "starting at A" means
+    # the same with either (a smaller loop is still a loop).
+    ground_r = radius_m if radius_m is not None else (pattern.radius_m
+                                                      or pattern.min_radius.radius_m)
+    if allow_direct_join and joins_directly(pattern, state, ground_r):
         return ()
+    r = air_radius(pattern, radius_m)
     air = AirMass(w.north_mps, w.east_mps, state.time_s).state(state)
     course = air.course_rad if air.ground_speed_mps >= MIN_AIR_SPEED_MPS else state.heading_rad
     start = Pose2D(state.position_ned[0], state.position_ned[1], course)
