@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import random
 
 import pytest
 import yaml
@@ -113,6 +114,21 @@ def test_flown_at_the_airspeed_the_path_meets_the_goal_on_its_course_over_the_gr
     assert ground[:2] == pytest.approx((goal.north, goal.east), abs=0.05)
     made_good = plan.air_mass.ground_course(end.course, V_A, goal.course)
     assert made_good == pytest.approx(goal.course, abs=1e-6)
+
+
+def test_random_starts_goals_and_winds_below_the_airspeed_all_meet_the_goal() -> None:
+    # Near the start the shortest word changes (CCC to CSC) and its length jumps: the arrival
+    # time is solved word by word, so a goal just ahead of the start is reached too.
+    rng = random.Random(7)
+    for _ in range(60):
+        start = Pose2D(rng.uniform(-800, 800), rng.uniform(-800, 800), rng.uniform(-3, 3))
+        goal = Pose2D(rng.uniform(-100, 100), rng.uniform(-100, 100), rng.uniform(-3, 3))
+        wind = (rng.uniform(-9, 9), rng.uniform(-9, 9))
+        plan = plan_to_drifting_goal(start, goal, wind, V_A, 47.0, 0.0)
+        assert plan is not None, (start, goal, wind)
+        end = _air_pose_at(plan.path, V_A * plan.arrival_s)
+        ground = plan.air_mass.ground_position((end.north, end.east, 0.0), plan.arrival_s)
+        assert ground[:2] == pytest.approx((goal.north, goal.east), abs=1.0)
 
 
 def test_no_wind_frame_path_to_a_goal_whose_course_cannot_be_made_good() -> None:

@@ -9,11 +9,12 @@ and needs a radius sized for the airspeed alone.
 
 The goal pose A drifts upwind in the air mass: reaching it after flight time T means reaching
 A - w T with the heading that makes good A's course (the crab). T solves
-L(T) / V_a = T, L the air-mass Dubins length to the drifted goal (McGee and Hedrick's
-fixed-point formulation); L(T) - V_a T decreases for |w| < V_a, so a coarse scan finds the
-first sign change and bisection the time. The wind is the valid estimate at planning, held
-for the path; an error in it shifts the arrival by the wind error times T, which the pattern's
-first leg (followed over the ground) takes up.
+L(T) / V_a = T, L the air-mass Dubins length of one word to the drifted goal (McGee and
+Hedrick's fixed-point formulation); L(T) - V_a T falls for |w| < V_a, so a coarse scan finds
+the first sign change and bisection the time, word by word; the earliest arrival is flown.
+The wind is the valid estimate at planning, held for the path; an error in it shifts the
+arrival by the wind error times T, which the pattern's first leg (followed over the ground)
+takes up.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from crosswind.guidance.airmass import MIN_AIR_SPEED_MPS, AirMass, crab_heading
-from crosswind.guidance.dubins import DubinsPath, Pose2D, shortest_path
+from crosswind.guidance.dubins import DubinsPath, Pose2D, path_for_word
+from crosswind.guidance.dubins_words import TIE_ORDER
 from crosswind.guidance.feedforward import curvature_lead
 from crosswind.guidance.follow import VFGains, follow
 from crosswind.guidance.landing.entry import joins_directly, path_legs
@@ -68,33 +70,52 @@ def plan_to_drifting_goal(
     radius_m: float, epoch_s: float,
 ) -> WindFramePath | None:
     """The air-mass Dubins path from ``start`` (ground position at ``epoch_s``, air course) to
-    ground pose ``goal`` (its course over the ground), or None: no heading makes good the
-    goal's course, or the goal is not reached within MAX_ARRIVAL_S."""
+    ground pose ``goal`` (its course over the ground) that arrives first, or None: no heading
+    makes good the goal's course, or no word reaches the goal within MAX_ARRIVAL_S.
+
+    Each word is solved on its own: the shortest word's length jumps where the word changes
+    (CCC to CSC near the start) and an arc's length jumps by 2 pi R where its angle wraps, so
+    the time is sought per word and a root is kept only where L / V_a = T closes."""
     heading = crab_heading(goal.course, airspeed_mps, wind_ne)
     if heading is None:
         return None
     wn, we = wind_ne
+    best: tuple[float, DubinsPath] | None = None
+    for word in TIE_ORDER:
+        found = _first_arrival(start, goal, heading, wind_ne, airspeed_mps, radius_m, word,
+                               MAX_ARRIVAL_S if best is None else best[0])
+        if found is not None and (best is None or found[0] < best[0]):
+            best = found
+    return None if best is None else WindFramePath(best[1], AirMass(wn, we, epoch_s), best[0])
 
-    def gap(t: float) -> tuple[float, DubinsPath]:
-        end = Pose2D(goal.north - wn * t, goal.east - we * t, heading)
-        path = shortest_path(start, end, radius_m)
-        return path.length / airspeed_mps - t, path
+
+def _first_arrival(
+    start: Pose2D, goal: Pose2D, heading: float, wind_ne: tuple[float, float],
+    airspeed_mps: float, radius_m: float, word: str, until_s: float,
+) -> tuple[float, DubinsPath] | None:
+    """The first time T <= until_s at which ``word`` reaches the drifted goal, and its path."""
+    def gap(t: float) -> tuple[float | None, DubinsPath | None]:
+        end = Pose2D(goal.north - wind_ne[0] * t, goal.east - wind_ne[1] * t, heading)
+        path = path_for_word(start, end, radius_m, word)
+        return (None, None) if path is None else (path.length / airspeed_mps - t, path)
 
     t0, (g0, _) = 0.0, gap(0.0)
-    while t0 < MAX_ARRIVAL_S:
+    while t0 < until_s:
         t1 = t0 + SCAN_STEP_S
         g1, p1 = gap(t1)
-        if g0 > 0.0 >= g1:
-            lo, hi, g_hi, best = t0, t1, g1, p1
+        if g0 is not None and g1 is not None and p1 is not None and g0 > 0.0 >= g1:
+            lo, hi, g_hi, path = t0, t1, g1, p1
             for _ in range(40):
                 mid = 0.5 * (lo + hi)
                 gm, pm = gap(mid)
+                if gm is None or pm is None:
+                    break  # the word is lost inside the bracket: no root here
                 if gm > 0.0:
                     lo = mid
                 else:
-                    hi, g_hi, best = mid, gm, pm
-            if abs(g_hi) <= ARRIVAL_TOL_S:
-                return WindFramePath(best, AirMass(wn, we, epoch_s), hi)
+                    hi, g_hi, path = mid, gm, pm
+            if abs(g_hi) <= ARRIVAL_TOL_S and hi <= until_s:
+                return hi, path
         t0, g0 = t1, g1
     return None
 
