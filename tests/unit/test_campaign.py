@@ -155,7 +155,7 @@ def test_short_campaign_writes_one_record_per_run_and_the_manifest(tmp_path: pat
     r = records[0]
     # 40 s is before G: no window yet, no go-around; airborne the whole time.
     assert r["decision"] == "not_reached" and r["window"] is None and r["go_arounds"] == 0
-    assert r["windows"] == r["windows_passed"] == 0 and r["window_times_s"] == []
+    assert r["windows"] == 0 and r["window_times_s"] == r["window_passed"] == []
     assert r["airborne_s"] == pytest.approx(SHORT_S, abs=0.1)
     assert set(r["draws"]) == {"wind_from_deg", "turbulence_w20_mps", "north_m", "east_m",
                                "course_deg"}

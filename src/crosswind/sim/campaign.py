@@ -248,10 +248,10 @@ def run_one(task: RunTask) -> dict[str, Any]:
         "field": task.field, "index": task.index, "seed": task.seed,
         "draws": json.loads(json.dumps(dataclasses.asdict(d))),
         "decision": decision, "window": first, "windows": len(rep["windows"]),
-        # every attempt's check at G: how many passed, and when (a faster way back to A after
+        # every attempt's check at G, when and whether it passed (a faster way back to A after
         # a go-around shows as more attempts and earlier ones)
-        "windows_passed": sum(1 for w in rep["windows"] if w["passed"]),
         "window_times_s": [round(w["time_s"], 1) for w in rep["windows"]],
+        "window_passed": [bool(w["passed"]) for w in rep["windows"]],
         "go_arounds": rep["go_arounds"], "early": rep["early"], "balked": rep["balked"],
         "crashed": rep["crash_reason"] is not None,
         "crash_reason": rep["crash_reason"], "touchdown": rep["touchdown"], "stop": rep["stop"],
