@@ -4,7 +4,7 @@
 # landing airspeed 13 m/s, 165 s. `crosswind sim config/scenarios/demo_ll_3ms.yaml`; the demo
 # (`crosswind demo`) flies the same file over MAVLink.
 name: demo-ll-3ms-wind-features
-description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, glide and crab limits (not acting at 3 m/s), rangefinder height"
+description: "the demo (paper Table 6, L-L, 3 m/s crosswind) with the tuned beyond-the-paper set: line gain, altitude lead, feasibility, balked landing, unstable-approach go-around, glide and crab limits (not acting at 3 m/s), rangefinder height, air-mass entry and go-around"
 landing: ../landing/paper_table6.yaml   # paths are relative to this file
 aircraft: ../aircraft.yaml
 plant: ../sitl                          # crosswind_sitl configuration directory
@@ -38,6 +38,8 @@ parameters:                             # beyond the paper: the tuned set (docs/
                                         # longer pattern gave mixed window rates at 3-4 m/s)
   CW_CRAB_MAX: 40                       # approach airspeed >= crosswind / sin 40: from 7.1 m/s on
   CW_RNG_LAND: 1                        # from G, the height by the plant's lidar (DISTANCE_SENSOR)
+  CW_TROCHOID: 1                        # entry / go-around paths in the air mass (not flown here:
+                                        # the demo starts at A and lands on the first approach)
   # Off on purpose: CW_FF_ENABLE and CW_WIND_PLACE add nothing on top of the line gain in the
   # campaigns (7 m/s L-L 43 -> 35 of 60 with them); CW_WIND_RMIN shrinks the L-L radius from
   # 124 to 72 m and this very run then misses G laterally.
