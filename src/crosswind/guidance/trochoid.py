@@ -27,7 +27,7 @@ from crosswind.guidance.dubins import DubinsPath, Pose2D, path_for_word
 from crosswind.guidance.dubins_words import TIE_ORDER
 from crosswind.guidance.feedforward import curvature_lead
 from crosswind.guidance.follow import VFGains, follow
-from crosswind.guidance.landing.entry import joins_directly, path_legs
+from crosswind.guidance.landing.entry import joins_directly, path_legs, turn_radius
 from crosswind.guidance.legs import Leg
 from crosswind.guidance.state import AircraftState, GuidanceCommand
 from crosswind.guidance.wind import WindEstimate, usable
@@ -59,7 +59,7 @@ def air_radius(pattern: LandingPattern, radius_m: float | None = None) -> float:
     R_min) at the same bank with eq. (12)'s worst ground speed replaced by the airspeed,
     R (V_a / V_g)^2; no smaller than the aircraft's min_turn_radius_m floor."""
     m = pattern.min_radius
-    r = radius_m if radius_m is not None else (pattern.radius_m or m.radius_m)
+    r = turn_radius(pattern, radius_m)
     v_air = pattern.spec.wp("A").airspeed_mps
     scale = (v_air / m.ground_speed_mps) ** 2 if m.ground_speed_mps > v_air else 1.0
     return max(r * scale, m.floor_m)
@@ -134,9 +134,7 @@ def wind_frame_entry_legs(
     a = pattern.spec.wp("A")
     # Joining A-B directly is decided as for the ground path, so that "starting at A" means
     # the same with either (a smaller loop is still a loop).
-    ground_r = radius_m if radius_m is not None else (pattern.radius_m
-                                                      or pattern.min_radius.radius_m)
-    if allow_direct_join and joins_directly(pattern, state, ground_r):
+    if allow_direct_join and joins_directly(pattern, state, turn_radius(pattern, radius_m)):
         return ()
     r = air_radius(pattern, radius_m)
     air = AirMass(w.north_mps, w.east_mps, state.time_s).state(state)

@@ -42,13 +42,21 @@ def entry_legs(
     DIRECT_JOIN_COURSE_RAD of its course; a go-around passes False to always fly back to A).
     Arcs longer than pi R arm their exit plane first.
     """
-    r = radius if radius is not None else (pattern.radius_m or pattern.min_radius.radius_m)
+    r = turn_radius(pattern, radius)
     if allow_direct_join and joins_directly(pattern, state, r):
         return ()
     a = pattern.spec.wp("A")
     start = Pose2D(state.position_ned[0], state.position_ned[1], state.course_rad)
     end = Pose2D(a.position_ned[0], a.position_ned[1], pattern.start_course_rad)
     return path_legs(shortest_path(start, end, r), a.altitude_m, a.airspeed_mps, prefix)
+
+
+def turn_radius(pattern: LandingPattern, radius_m: float | None = None) -> float:
+    """The entry / go-around turn radius over the ground (m): ``radius_m`` when given, else the
+    pattern's radius, else its R_min (eq. 12)."""
+    if radius_m is not None:
+        return radius_m
+    return pattern.radius_m or pattern.min_radius.radius_m
 
 
 def joins_directly(pattern: LandingPattern, state: AircraftState, radius_m: float) -> bool:
