@@ -66,18 +66,28 @@ class AirMass:
         return near_rad + wrap_pi(chi - near_rad)
 
 
+def wind_triangle(course_rad: float, airspeed_mps: float, wind_ne: tuple[float, float]
+                  ) -> tuple[float, float, float] | None:
+    """Making good ``course_rad`` at ``airspeed_mps`` in the wind ``wind_ne`` (m/s): (cross,
+    s, v_g), the wind's component to the right of the course, the air speed's along-course
+    part sqrt(V_a^2 - cross^2) and the ground speed w . t + s; None when the course cannot be
+    made good (|cross| >= V_a, or no ground speed along it)."""
+    tn, te = math.cos(course_rad), math.sin(course_rad)
+    cross = -wind_ne[0] * te + wind_ne[1] * tn
+    s2 = airspeed_mps * airspeed_mps - cross * cross
+    if s2 <= 0.0:
+        return None
+    s = math.sqrt(s2)
+    v_g = wind_ne[0] * tn + wind_ne[1] * te + s
+    return None if v_g <= 0.0 else (cross, s, v_g)
+
+
 def crab_heading(course_rad: float, airspeed_mps: float, wind_ne: tuple[float, float]
                  ) -> float | None:
     """The air course (heading, no sideslip) that makes good ``course_rad`` over the ground at
-    ``airspeed_mps`` in the wind ``wind_ne`` (m/s), or None when none does (the crosswind
-    reaches the airspeed, or the ground speed along the course would not be positive)."""
-    t = (math.cos(course_rad), math.sin(course_rad))
-    cross = -wind_ne[0] * t[1] + wind_ne[1] * t[0]  # the wind's component to the right
-    if abs(cross) >= airspeed_mps:
-        return None
-    crab = math.asin(cross / airspeed_mps)
-    along = airspeed_mps * math.cos(crab) + wind_ne[0] * t[0] + wind_ne[1] * t[1]
-    return None if along <= 0.0 else course_rad - crab
+    ``airspeed_mps`` in the wind ``wind_ne`` (m/s), or None when none does (wind_triangle)."""
+    triangle = wind_triangle(course_rad, airspeed_mps, wind_ne)
+    return None if triangle is None else course_rad - math.asin(triangle[0] / airspeed_mps)
 
 
-__all__ = ["MIN_AIR_SPEED_MPS", "AirMass", "crab_heading"]
+__all__ = ["MIN_AIR_SPEED_MPS", "AirMass", "crab_heading", "wind_triangle"]

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from crosswind.guidance.airmass import wind_triangle
 from crosswind.guidance.follow import VFGains
 from crosswind.guidance.geometry import require_at_least, wrap_pi
 from crosswind.guidance.primitives import Helix, Line, Orbit, Primitive
@@ -62,16 +63,10 @@ def required_heading_rate(
     this point of the circle; None when the course is infeasible in this wind (c >= V_a or
     V_g <= 0). An invalid or absent wind counts as calm."""
     w = usable(wind)
-    wn, we = (0.0, 0.0) if w is None else w.vector
-    tn, te = math.cos(path_course_rad), math.sin(path_course_rad)
-    cross = wn * te - we * tn
-    s2 = airspeed_mps * airspeed_mps - cross * cross
-    if s2 <= 0.0:
+    triangle = wind_triangle(path_course_rad, airspeed_mps, (0.0, 0.0) if w is None else w.vector)
+    if triangle is None:
         return None
-    s = math.sqrt(s2)
-    v_g = wn * tn + we * te + s
-    if v_g <= 0.0:
-        return None
+    _, s, v_g = triangle
     return direction * (v_g / radius_m) * (v_g / s)
 
 
