@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 import yaml
 
+from crosswind.mavlink.params import ParamStore
 from crosswind.service.geodesy import LocalFrame
 
 from .conftest import (
@@ -94,6 +95,26 @@ def test_ll_landing_in_crosswind_meets_the_window_at_g_and_stops_on_the_runway(
     assert abs(east - RUNWAY_E) <= RUNWAY_HALF_WIDTH, (
         f"stopped {east:+.1f} m east of A (runway {2 * RUNWAY_HALF_WIDTH:.0f} m wide)")
     assert records[-1]["phase"] in ("taxi", "stopped")
+
+
+def test_with_the_air_mass_switch_the_entry_flies_in_the_wind_and_still_meets_g(
+        sitl_rig: Rig) -> None:
+    # CW_TROCHOID on the autopilot's WIND message (CW_WIND_SRC 1), set in the parameter store
+    # before start-up: the plant starts 150 m south of A, so the daemon flies an entry, drawn
+    # in the air mass of the 3 m/s crosswind; it must still join A-B and pass the window.
+    state = sitl_rig.tmp / "state-air"
+    state.mkdir(parents=True)
+    ParamStore(state / "params.json").save({"CW_TROCHOID": 1.0, "CW_WIND_SRC": 1.0})
+    plant = sitl_rig.plant()
+    gcs = sitl_rig.gcs(plant)
+    daemon = sitl_rig.daemon(plant, state_dir=state, engage="request_guided")
+    wait_until(lambda: gcs.has_text("window at G"), "the window check at G", 120.0)
+    assert "entry and go-around in the air mass" in daemon.log.read_text()
+    legs = [r["leg"] for r in daemon.decisions()]
+    assert any(leg.startswith("entry (air mass)") for leg in legs), sorted(set(legs))
+    assert "A-B" in legs
+    (window,) = [t for t in gcs.statustexts() if t.startswith("window at G")]
+    assert window.endswith(": land"), window
 
 
 # AUTO without a mission ends the (empty) mission at once and switches to RTL, as ArduPlane
