@@ -4,11 +4,9 @@ and touchdown go around, climbing straight ahead before any turn."""
 from __future__ import annotations
 
 import math
-import pathlib
 from dataclasses import replace
 
 import pytest
-import yaml
 
 from crosswind.guidance.controller import (
     BALK_CLIMB_OUT_M,
@@ -25,20 +23,13 @@ from crosswind.guidance.landing.machine import (
     transition,
 )
 from crosswind.guidance.landing.pattern import PatternMode
-from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState
 from crosswind.guidance.wind import WindEstimate, WindSource
 
 P = LandingPhase
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 WHY = "roll +6.0 deg beyond 4.0 deg at 1.2 m"
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 @pytest.mark.parametrize("phase", [P.SHORT_APPROACH, P.FLARING])

@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import pathlib
 from collections.abc import Iterator
 from typing import TypeVar
 
 import pytest
-import yaml
 
 from crosswind.guidance.controller import (
     ControllerOutput,
@@ -23,20 +21,13 @@ from crosswind.guidance.dubins import Pose2D, shortest_path
 from crosswind.guidance.landing.machine import EventKind, LandingPhase
 from crosswind.guidance.landing.pattern import PatternMode
 from crosswind.guidance.landing.sample import sample_pattern
-from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.state import AircraftState
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 LIMITS = AircraftLimits()
 P = LandingPhase
 T = TypeVar("T")
 Point = tuple[float, float, float, float, float]  # north, east, altitude, course, speed
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 def _dubins_points(start: Pose2D, end: Pose2D, radius: float, altitude: float,

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import itertools
 import math
-import pathlib
 
 import pytest
-import yaml
 
 from crosswind.guidance.dubins import Pose2D, shortest_path
 from crosswind.guidance.landing.entry import entry_legs
@@ -23,19 +21,12 @@ from crosswind.guidance.landing.pattern import (
     radius_ranges,
 )
 from crosswind.guidance.landing.sample import sample_pattern
-from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.primitives import Helix, Line, Orbit, Primitive
 from crosswind.guidance.state import AircraftState
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 LIMITS = AircraftLimits()  # config/aircraft.yaml: 20 deg bank, 8 m/s wind, 40 m floor
 TAN20 = math.tan(math.radians(20.0))
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 # --- eq. (12), (14), (21) ------------------------------------------------------------------

@@ -4,10 +4,8 @@ make_config (R_min from the estimate, side, final length), hand-derived."""
 from __future__ import annotations
 
 import math
-import pathlib
 
 import pytest
-import yaml
 
 from crosswind.guidance.controller import WindFeatures, make_config
 from crosswind.guidance.features import plan_summary
@@ -30,21 +28,13 @@ from crosswind.guidance.landing.placement import (
 from crosswind.guidance.landing.spec import (
     AircraftLimits,
     LandingSpec,
-    spec_from_mapping,
     spec_from_runway,
 )
 from crosswind.guidance.primitives import Helix, Line
 from crosswind.guidance.wind import WindEstimate, WindSource
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 LIMITS = AircraftLimits()  # 20 deg bank, 8 m/s max wind, 40 m floor
 PAPER = VFGains()
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 def wind(n: float, e: float, valid: bool = True) -> WindEstimate:

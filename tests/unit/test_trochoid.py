@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-import pathlib
 import random
 
 import pytest
-import yaml
 from kinematic import KinematicParams, PointMass
 from landing_loop import LandingRun, fly_landing
 
@@ -16,7 +14,7 @@ from crosswind.guidance.controller import ControllerOutput, LandingController, W
 from crosswind.guidance.dubins import DubinsPath, Pose2D, shortest_path
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.machine import EventKind
-from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.legs import Leg
 from crosswind.guidance.primitives import Line
 from crosswind.guidance.state import AircraftState
@@ -28,14 +26,7 @@ from crosswind.guidance.trochoid import (
 )
 from crosswind.guidance.wind import WindEstimate, WindSource
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 V_A = 13.0
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 def _wind(north: float, east: float, valid: bool = True) -> WindEstimate:

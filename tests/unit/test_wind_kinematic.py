@@ -14,7 +14,6 @@ import pathlib
 from dataclasses import replace
 
 import pytest
-import yaml
 from kinematic import KinematicParams, PointMass, fly
 from landing_loop import fly_landing, read_flight
 
@@ -22,22 +21,15 @@ from crosswind.guidance.controller import LandingController, WindFeatures
 from crosswind.guidance.feedforward import curvature_lead, feasible_course, steady_orbit_offset
 from crosswind.guidance.follow import VFGains, follow_line, follow_orbit
 from crosswind.guidance.landing.machine import EventKind, LandingPhase
-from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits, LandingSpec
 from crosswind.guidance.primitives import Line, Orbit
 from crosswind.guidance.state import AircraftState, GuidanceCommand
 from crosswind.guidance.wind import WindEstimate, WindSource
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 RECORDED = pathlib.Path(__file__).parent / "data" / "switches_off_landing.csv"
 PAPER = VFGains()
 EVERYTHING = WindFeatures(wind_radius=True, feedforward=True, course_tau_s=2.0, feasibility=True,
                           place_for_wind=True, predict_window=True)
-
-
-@pytest.fixture(scope="module")
-def spec() -> LandingSpec:
-    return spec_from_mapping(yaml.safe_load(
-        (ROOT / "config" / "landing" / "paper_table6.yaml").read_text()))
 
 
 def east_wind(speed: float) -> WindEstimate:
