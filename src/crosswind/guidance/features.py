@@ -69,8 +69,8 @@ class WindFeatures:
         approach is level with the runway.
         trochoidal: draw the entry and go-around Dubins paths in the air mass of the valid
         planning-time wind (trochoid.py: constant-bank arcs sized for the airspeed, trochoids
-        over the ground); without a valid estimate, after a balk's climb-out, or when no
-        wind-frame path reaches A, the ground path of section 4.1.
+        over the ground; after a balk, from the end of its climb-out); without a valid
+        estimate, or when no wind-frame path reaches A, the ground path of section 4.1.
     """
 
     wind_radius: bool = False
