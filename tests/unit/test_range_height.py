@@ -8,7 +8,7 @@ import dataclasses
 import math
 
 import pytest
-from test_controller import _fly, _pattern_points, spec  # noqa: F401  (fixture)
+from test_controller import _fly, _pattern_points
 
 from crosswind.guidance.controller import LandingController, WindFeatures
 from crosswind.guidance.landing.machine import LandingPhase
@@ -56,7 +56,7 @@ def test_the_slant_range_is_levelled_by_the_attitude() -> None:
     assert height_from_range(10.0, 0.0, math.radians(-60.0)) == pytest.approx(5.0)
 
 
-def _biased(spec: LandingSpec, bias_m: float) -> list[AircraftState]:  # noqa: F811
+def _biased(spec: LandingSpec, bias_m: float) -> list[AircraftState]:
     """The states of the synthetic flight on the path (test_controller._fly, which steps its
     own paper controller) with the height estimate ``bias_m`` high and a rangefinder reading
     the true height below 20 m."""
@@ -71,7 +71,7 @@ def _biased(spec: LandingSpec, bias_m: float) -> list[AircraftState]:  # noqa: F
 
 
 def test_past_g_the_height_commands_carry_the_offset_and_before_g_nothing_changes(
-        spec: LandingSpec) -> None:  # noqa: F811
+        spec: LandingSpec) -> None:
     biased = _biased(spec, 2.0)
     on = LandingController(spec, AircraftLimits(), PatternMode.LL,
                            features=WindFeatures(range_landing=True))
