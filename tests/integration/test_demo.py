@@ -81,6 +81,9 @@ def test_demo_lands_and_stops_on_the_runway(flights: tuple[DemoResult, Flight]) 
     r = build_report(demo.flight)
     assert r.windows and r.windows[0].passed
     assert r.stop is not None and r.stop.on_runway and r.crash_reason is None
+    # The daemon's last decision record is the stop: the demo ends on it, not on its time
+    # limit, and its report says so.
+    assert (r.end_reason, r.final_phase) == ("stopped", "stopped")
 
 
 def test_ctrl_c_stops_both_processes(tmp_path: pathlib.Path) -> None:

@@ -134,14 +134,18 @@ def test_aircraft_touches_down_on_the_runway_and_stops(landing: Landing) -> None
 
 def test_decision_log_has_one_record_per_commanded_update(landing: Landing) -> None:
     records = landing.decisions()
-    # Every position while ACTIVE is logged except the last: the update that reaches
-    # STOPPED ends the engagement before its setpoints are encoded.
-    assert len(records) == landing.reports_while_active - 1
+    # Every position while ACTIVE is logged, the last too: the update that reaches STOPPED
+    # ends the engagement and sends nothing, but its record says how the landing ended.
+    assert len(records) == landing.reports_while_active
     assert sum(r["sent"] for r in records) == len(landing.plane.setpoints())
+    last = records[-1]
+    assert last["phase"] == "stopped" and last["sent"] == 0
+    assert any(e.startswith("ground speed") for e in last["events"]), last["events"]
+    assert all(r["phase"] != "stopped" for r in records[:-1])
     phases = [p for i, p in enumerate(r["phase"] for r in records)
               if i == 0 or p != records[i - 1]["phase"]]
     assert phases == ["pattern", "approach", "land_no_return", "short_approach", "flaring",
-                      "taxi"]
+                      "taxi", "stopped"]
     assert all(b["t"] > a["t"] for a, b in itertools.pairwise(records))
     keys = {"t", "phase", "leg", "n", "e", "h", "h_range", "airspeed", "course", "cmd_course",
             "cmd_alt", "cmd_airspeed", "xtrack", "alt_err", "aspd_err", "sent", "events"}

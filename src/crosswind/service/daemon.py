@@ -437,7 +437,9 @@ class Daemon:
             return  # relative altitudes need the autopilot's home: wait for HOME_POSITION
         out = self.controller.update(state, self._current_wind())
         self._handle_events(out)
-        if self.controller is None:  # an event ended the engagement
+        if self.controller is None:  # an event ended the engagement: nothing more to send,
+            # but the decision that ended it (STOPPED, HAND_BACK) is the log's last record
+            self._log_decision(state, out, 0)
             return
         sp = out.setpoints
         requests = self.encoder.encode(self._now(), sp.course_rad, sp.altitude_m,
