@@ -8,7 +8,8 @@ import pathlib
 import pytest
 import yaml
 
-from crosswind.mavlink.params import ParamStore, float32, parse_mp_param, parse_qgc_params
+from crosswind.mavlink.param_files import parse_mp_param, parse_qgc_params
+from crosswind.mavlink.params import ParamStore, float32
 from crosswind.service.cli import main
 from crosswind.service.cmd_params import check_file, detect_format, load_context
 

@@ -15,17 +15,19 @@ from crosswind.mavlink.mission import (
     items_after_land_start,
     parse_wpl,
 )
-from crosswind.mavlink.params import (
-    ApplyDecision,
-    ApplyOutcome,
+from crosswind.mavlink.param_files import (
     ParamFileError,
-    ParamServer,
-    ParamSpec,
-    ParamStore,
     format_mp_param,
     format_qgc_params,
     parse_mp_param,
     parse_qgc_params,
+)
+from crosswind.mavlink.params import (
+    ApplyDecision,
+    ApplyOutcome,
+    ParamServer,
+    ParamSpec,
+    ParamStore,
 )
 from crosswind.mavlink.session import LinkState, MavlinkSession, SessionConfig
 from crosswind.mavlink.transport import (

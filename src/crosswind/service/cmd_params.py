@@ -28,15 +28,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from crosswind.guidance.geometry import GuidanceError
-from crosswind.mavlink.params import (
-    ParamSpec,
-    ParamStore,
-    float32,
+from crosswind.mavlink.param_files import (
     format_mp_param,
     format_qgc_params,
     parse_mp_param,
     parse_qgc_params,
 )
+from crosswind.mavlink.params import ParamSpec, ParamStore, float32
 from crosswind.service import param_schema as ps
 from crosswind.service.config import ConfigError, DaemonConfig, load_config
 from crosswind.service.landing_mission import landing_for

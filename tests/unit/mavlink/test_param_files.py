@@ -8,15 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from crosswind.mavlink.params import (
+from crosswind.mavlink.param_files import (
     ParamFileError,
-    ParamStore,
-    float32,
     format_mp_param,
     format_qgc_params,
     parse_mp_param,
     parse_qgc_params,
 )
+from crosswind.mavlink.params import ParamStore, float32
 
 VALUES = {"CW_KPATH_LINE": float32(0.1), "CW_WIN_LAT": 6.0, "CW_CHI_INF": float32(0.5236)}
 
