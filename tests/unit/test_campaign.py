@@ -19,13 +19,11 @@ from crosswind.sim.campaign import (
     ProgressBar,
     RunTask,
     build_scenario,
-    parse_crosswinds,
-    parse_parameters,
-    parse_plant,
     read_results,
     run_campaign,
     run_seed,
 )
+from crosswind.sim.campaign_options import parse_crosswinds, parse_parameters, parse_plant
 from crosswind.sim.campaign_summary import markdown_table, plot_rates, summarise, wilson
 
 SHORT_S = 40.0

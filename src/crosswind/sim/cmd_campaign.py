@@ -58,11 +58,9 @@ def run(args: argparse.Namespace) -> int:
         FIELD_CROSSWIND_MPS,
         CampaignError,
         CampaignSpec,
-        parse_crosswinds,
-        parse_parameters,
-        parse_plant,
         run_campaign,
     )
+    from crosswind.sim.campaign_options import parse_crosswinds, parse_parameters, parse_plant
     from crosswind.sim.campaign_summary import markdown_table, summarise, write_summary
     from crosswind.sim.scenario import ScenarioError
 
