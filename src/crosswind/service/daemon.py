@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import dataclasses
-import json
 import logging
 import math
 import time
@@ -38,6 +36,7 @@ from crosswind.service.config import (
     HandBack,
     StartupPolicy,
 )
+from crosswind.service.decision_log import DecisionLog, log_path
 from crosswind.service.engagement import (
     Action,
     Engagement,
@@ -50,7 +49,7 @@ from crosswind.service.engagement import (
 from crosswind.service.landing_mission import MissionLanding, landing_for
 from crosswind.service.landing_source import LoadedLanding
 from crosswind.service.sdnotify import SdNotifier
-from crosswind.service.setpoints import AltitudeFrame, EncoderConfig, SetpointEncoder
+from crosswind.service.setpoints import AltitudeFrame, SetpointEncoder
 from crosswind.service.signing import LinkSigning
 from crosswind.service.telemetry import TelemetryAssembler
 from crosswind.service.tlog import TlogTransport, TlogWriter
@@ -73,15 +72,6 @@ def statustext_chunks(text: str, chunk_id: int, severity: int = SEVERITY_INFO) -
     ident = chunk_id if len(chunks) > 1 else 0
     return [mav.MAVLink_statustext_message(severity, c, ident, n) for n, c in
             enumerate(chunks)]
-
-
-#: LIVE parameters of the setpoint stream, applied to a running stream's EncoderConfig.
-ENCODER_PARAMS: dict[str, Callable[[EncoderConfig, float], EncoderConfig]] = {
-    "CW_DB_CRS": lambda c, v: dataclasses.replace(c, course_deadband_deg=v),
-    "CW_DB_ALT": lambda c, v: dataclasses.replace(c, altitude_deadband_m=v),
-    "CW_DB_ASPD": lambda c, v: dataclasses.replace(c, airspeed_deadband_mps=v),
-    "CW_KEEPALIVE": lambda c, v: dataclasses.replace(c, keepalive_s=v),
-}
 
 
 def window_text(window: Any) -> str:
@@ -137,7 +127,7 @@ class Daemon:
         self._hand_back_owed: str | None = None
         self._tasks: set[asyncio.Task[Any]] = set()
         self._chunk_id = 0
-        self._decisions: Any = None
+        self._decisions: DecisionLog | None = None
         self._tlog: TlogWriter | None = None
         self._stop = asyncio.Event()
         self._closed = False
@@ -187,9 +177,7 @@ class Daemon:
             self._tlog = TlogWriter(cfg.state_dir / "logs" / f"crosswind-{stamp}.tlog")
             transport = TlogTransport(transport, self._tlog)
         if cfg.decision_log:
-            path = cfg.state_dir / "logs" / f"decisions-{stamp}.jsonl"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._decisions = path.open("a", buffering=1)
+            self._decisions = DecisionLog(log_path(cfg.state_dir / "logs", stamp))
         rate = cfg.mavlink.telemetry_rate_hz
         codec = None if signing is None else signing.make_codec(
             cfg.mavlink.system_id or SessionConfig.provisional_system_id, cfg.mavlink.component_id)
@@ -357,7 +345,7 @@ class Daemon:
         spec = next(s for s in self.specs if s.name == name)
         if name == "CW_ENABLE":
             self._fire(Trigger.ENABLED if new >= 0.5 else Trigger.DISABLED)
-        apply = ENCODER_PARAMS.get(name)
+        apply = ps.ENCODER_PARAMS.get(name)
         if apply is not None and self.encoder is not None:
             # LIVE means now: the running stream must not keep the values of its engagement.
             self.encoder.config = apply(self.encoder.config, new)
@@ -385,19 +373,9 @@ class Daemon:
             self._fire(Trigger.LANDING_HAND_BACK)
             return
         self._final_phase = settings.final_phase
-        self.encoder = SetpointEncoder(
-            EncoderConfig(
-                course_deadband_deg=self.values["CW_DB_CRS"],
-                altitude_deadband_m=self.values["CW_DB_ALT"],
-                airspeed_deadband_mps=self.values["CW_DB_ASPD"],
-                keepalive_s=self.values["CW_KEEPALIVE"],
-                altitude_frame=AltitudeFrame(self.config.altitude_frame),
-                airspeed_min_mps=settings.limits.airspeed_min_mps,
-                airspeed_max_mps=settings.limits.airspeed_max_mps,
-            ),
-            datum_amsl_m=self.landing.spec.runway_alt_amsl_m,
-            home_amsl_m=self.home_amsl_m if self.home_amsl_m is not None else math.nan,
-        )
+        self.encoder = ps.make_encoder(
+            self.values, settings, AltitudeFrame(self.config.altitude_frame),
+            self.home_amsl_m if self.home_amsl_m is not None else math.nan)
         assert self.session is not None
         self._refusals_at_engage = self.session.commands.refusals
         self._refusals_pending = False
@@ -490,20 +468,8 @@ class Daemon:
             self._spawn(self._land_start(), "DO_LAND_START")
 
     def _log_decision(self, state: Any, out: ControllerOutput, sent: int) -> None:
-        if self._decisions is None:
-            return
-        sp = out.setpoints
-        rec = {
-            "t": state.time_s, "phase": sp.phase.value, "leg": sp.leg,
-            "n": state.position_ned[0], "e": state.position_ned[1], "h": state.altitude_m,
-            "h_range": state.range_height_m,
-            "airspeed": state.airspeed_mps, "course": state.course_rad,
-            "cmd_course": sp.course_rad, "cmd_alt": sp.altitude_m, "cmd_airspeed": sp.airspeed_mps,
-            "xtrack": sp.crosstrack_m, "alt_err": sp.altitude_error_m,
-            "aspd_err": sp.airspeed_error_mps, "sent": sent,
-            "events": [e.reason for e in out.events],
-        }
-        self._decisions.write(json.dumps(rec) + "\n")
+        if self._decisions is not None:
+            self._decisions.write(state, out, sent)
 
     # -- commands to the autopilot ------------------------------------------------------------
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from crosswind.guidance.controller import LandingController, WindFeatures
@@ -35,6 +35,7 @@ from crosswind.guidance.landing.spec import (
 from crosswind.guidance.wind import WindEstimate, WindTracker
 from crosswind.mavlink.params import ParamSpec
 from crosswind.service.config import FinalPhasePolicy, HandBack, PolicyConfig
+from crosswind.service.setpoints import AltitudeFrame, EncoderConfig, SetpointEncoder
 
 NEXT_PATTERN = "at the next landing pattern (stored at once, never applied mid-approach)"
 LIVE = "immediately"
@@ -258,6 +259,29 @@ def make_landing_controller(settings: LandingSettings, wind: WindEstimate | None
     return LandingController(s.spec, s.limits, s.mode, s.gains, radius_m=s.radius_m,
                              acceptance_radius_m=s.acceptance_radius_m, features=s.features,
                              wind=wind)
+
+
+#: LIVE parameters of the setpoint stream, applied to a running stream's EncoderConfig.
+ENCODER_PARAMS: dict[str, Callable[[EncoderConfig, float], EncoderConfig]] = {
+    "CW_DB_CRS": lambda c, v: dataclasses.replace(c, course_deadband_deg=v),
+    "CW_DB_ALT": lambda c, v: dataclasses.replace(c, altitude_deadband_m=v),
+    "CW_DB_ASPD": lambda c, v: dataclasses.replace(c, airspeed_deadband_mps=v),
+    "CW_KEEPALIVE": lambda c, v: dataclasses.replace(c, keepalive_s=v),
+}
+
+
+def make_encoder(values: Mapping[str, float], settings: LandingSettings, frame: AltitudeFrame,
+                 home_amsl_m: float) -> SetpointEncoder:
+    """The one construction of the setpoint stream from the parameters (the daemon's and the
+    in-process runner's): dead-bands and keep-alive from CW_DB_* / CW_KEEPALIVE, airspeed
+    clamp from the aircraft limits, altitudes from the runway datum (home: NaN until known)."""
+    config = EncoderConfig(
+        course_deadband_deg=values["CW_DB_CRS"], altitude_deadband_m=values["CW_DB_ALT"],
+        airspeed_deadband_mps=values["CW_DB_ASPD"], keepalive_s=values["CW_KEEPALIVE"],
+        altitude_frame=frame, airspeed_min_mps=settings.limits.airspeed_min_mps,
+        airspeed_max_mps=settings.limits.airspeed_max_mps)
+    return SetpointEncoder(config, datum_amsl_m=settings.spec.runway_alt_amsl_m,
+                           home_amsl_m=home_amsl_m)
 
 
 def wind_for(settings: LandingSettings, tracker: WindTracker) -> WindEstimate | None:

@@ -40,6 +40,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from crosswind.guidance.landing.pattern import LandingPattern
 from crosswind.guidance.landing.spec import LandingSpec
 from crosswind.mavlink.params import ParamStore
+from crosswind.service.decision_log import GLOB as DECISION_LOGS
 from crosswind.service.geodesy import LocalFrame
 from crosswind.service.landing_source import LoadedLanding
 from crosswind.sim.demo_flight import DemoStreams, flight_from_logs
@@ -297,7 +298,7 @@ def _run(scenario: Scenario, speedup: float, out_dir: pathlib.Path | None,
             if conn is not None:
                 with contextlib.suppress(Exception):
                     conn.close()
-        decisions = sorted((setup.state_dir / "logs").glob("decisions-*.jsonl"))
+        decisions = sorted((setup.state_dir / "logs").glob(DECISION_LOGS))
         records = [json.loads(line) for p in decisions for line in p.read_text().splitlines()
                    if line.strip()]
         if out is not None and decisions:
@@ -349,7 +350,7 @@ class _DecisionTail:
 
     def poll(self) -> None:
         if self.file is None:
-            found = sorted(self.dir.glob("decisions-*.jsonl"))
+            found = sorted(self.dir.glob(DECISION_LOGS))
             if not found:
                 return
             self.file = found[0].open()

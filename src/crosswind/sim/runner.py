@@ -34,7 +34,6 @@ from crosswind.service.landing_source import LoadedLanding, load_landing
 from crosswind.service.setpoints import (
     AltitudeFrame,
     CommandRequest,
-    EncoderConfig,
     SetpointEncoder,
 )
 from crosswind.sim.scenario import Scenario, ScenarioError, adapt_spec
@@ -142,20 +141,9 @@ def make_controller(values: dict[str, float], landing: LoadedLanding,
 
 def make_encoder(values: dict[str, float], landing: LoadedLanding,
                  home_amsl_m: float) -> SetpointEncoder:
-    s = ps.landing_settings(values, landing.spec, landing.limits)
-    return SetpointEncoder(
-        EncoderConfig(
-            course_deadband_deg=values["CW_DB_CRS"],
-            altitude_deadband_m=values["CW_DB_ALT"],
-            airspeed_deadband_mps=values["CW_DB_ASPD"],
-            keepalive_s=values["CW_KEEPALIVE"],
-            altitude_frame=AltitudeFrame.RELATIVE,
-            airspeed_min_mps=s.limits.airspeed_min_mps,
-            airspeed_max_mps=s.limits.airspeed_max_mps,
-        ),
-        datum_amsl_m=landing.spec.runway_alt_amsl_m,
-        home_amsl_m=home_amsl_m,
-    )
+    """The daemon's setpoint stream (param_schema's builder), relative altitudes."""
+    return ps.make_encoder(values, ps.landing_settings(values, landing.spec, landing.limits),
+                           AltitudeFrame.RELATIVE, home_amsl_m)
 
 
 _NOISE_WORDS = ("sigma", "bias", "offset")

@@ -1,0 +1,60 @@
+"""The daemon's decision log: one JSON line per guidance update while it commands.
+
+A flight-test engineer's record of what the guidance saw and asked for (docs/operations.md
+section 8): the state it was given, the setpoints, the errors, how many commands went out and
+the events. The update that ends an engagement (stopped, hand-back) is the last line; it sends
+nothing. Line-buffered, so a reader (the demo, ``jq``, ``tail -f``) sees whole records as they
+are written and a crash loses at most the line being written.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, TextIO
+
+from crosswind.guidance.controller import ControllerOutput
+
+GLOB = "decisions-*.jsonl"
+"""The log files of a state directory's logs/ (one per daemon start, named by its time)."""
+
+
+def log_path(logs_dir: Path, stamp: str) -> Path:
+    return logs_dir / f"decisions-{stamp}.jsonl"
+
+
+def decision_record(state: Any, out: ControllerOutput, sent: int) -> dict[str, Any]:
+    """One update: the AircraftState given to the controller, its output, commands sent."""
+    sp = out.setpoints
+    return {
+        "t": state.time_s, "phase": sp.phase.value, "leg": sp.leg,
+        "n": state.position_ned[0], "e": state.position_ned[1], "h": state.altitude_m,
+        "h_range": state.range_height_m,
+        "airspeed": state.airspeed_mps, "course": state.course_rad,
+        "cmd_course": sp.course_rad, "cmd_alt": sp.altitude_m, "cmd_airspeed": sp.airspeed_mps,
+        "xtrack": sp.crosstrack_m, "alt_err": sp.altitude_error_m,
+        "aspd_err": sp.airspeed_error_mps, "sent": sent,
+        "events": [e.reason for e in out.events],
+    }
+
+
+class DecisionLog:
+    """Appends decision records to one file (its directory is created)."""
+
+    def __init__(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._file: TextIO | None = path.open("a", buffering=1)
+
+    def write(self, state: Any, out: ControllerOutput, sent: int) -> None:
+        if self._file is not None:
+            self._file.write(json.dumps(decision_record(state, out, sent)) + "\n")
+
+    def close(self) -> None:
+        """Idempotent: the daemon's one cleanup may run after an earlier close."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+__all__ = ["GLOB", "DecisionLog", "decision_record", "log_path"]
