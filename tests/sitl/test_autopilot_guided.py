@@ -315,3 +315,23 @@ def test_the_runway_target_within_the_flare_height_holds_the_land_sink_at_idle()
         assert (c.throttle_left, c.throttle_right) == (0.0, 0.0)
         pitches.append(ap.nav_output.nav_pitch)
     assert all(b > a for a, b in itertools.pairwise(pitches))
+
+
+def test_land_options_bit0_holds_thr_min_in_the_final_descent_and_the_flare() -> None:
+    # ArduPlane's LAND_OPTIONS bit 0: THR_MIN instead of idle once the companion asks for the
+    # touchdown, so both motors keep running and a roll correction can push on either side.
+    ap = guided_autopilot(alt=2.0, vd=1.5, airspeed=10.0, vn=10.0)
+    assert ap.params.set("THR_MIN", 20.0) and ap.params.set("LAND_OPTIONS", 1.0)
+    assert not ap.params.set("LAND_OPTIONS", 2.0)  # only bit 0 is modelled
+    assert cmd_long(ap, HEADING, 0.0, 0.0, 3.0) == ACCEPTED
+    assert cmd_int(ap, ALT, (0.0, 0.0, 0.0), 3, 0.01) == ACCEPTED
+    assert ap._guided_landing(2.0) == (True, True, True)
+    for _ in range(25):
+        c = ap.update(est(alt=2.0, vd=1.5, airspeed=10.0, vn=10.0), 0.02)
+        assert (c.throttle_left, c.throttle_right) == pytest.approx((0.20, 0.20))
+    ap2, base = _final(2.0, 10.0, 1.0, steps=5)
+    assert ap2.params.set("LAND_OPTIONS", 1.0)
+    for _ in range(250):
+        c = ap2.update(est(alt=10.0, vd=1.0, airspeed=11.0, vn=11.0), 0.02)
+        base = 0.5 * (c.throttle_left + c.throttle_right)
+    assert base >= 0.20 - 1e-9  # the final descent keeps the floor too

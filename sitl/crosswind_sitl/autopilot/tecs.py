@@ -18,6 +18,7 @@ held while below the height demand) gives full throttle and hands pitch to speed
 is off while ``landing`` (AUTO's NAV_LAND, or a GUIDED altitude target below LAND_FLARE_ALT),
 as ArduPlane turns it off in auto-landing; then pitch uses TECS_LAND_SPDWGT instead of
 TECS_SPDWEIGHT, and ``idle`` (the GUIDED final descent) lowers the throttle floor to 0.
+LAND_OPTIONS 1 (ArduPlane's bit 0) keeps THR_MIN in the flare and the final descent instead.
 """
 
 from __future__ import annotations
@@ -120,7 +121,7 @@ class Tecs:
             return self._flare(climb_rate_mps, tas, pitch_rad, dt)
         self._flare_pitch = None
 
-        thr_min = 0.0 if idle else p["THR_MIN"] / 100.0
+        thr_min = self._flare_throttle() if idle else p["THR_MIN"] / 100.0
         thr_max = p["THR_MAX"] / 100.0
         slow = airspeed_mps < 0.9 * p["AIRSPEED_MIN"] and self._last_throttle >= 0.95 * thr_max
         underspeed = not landing and (
@@ -175,7 +176,8 @@ class Tecs:
         return TecsOutput(pitch_dem, throttle, climb_dem, underspeed)
 
     def _flare(self, climb_rate_mps: float, tas: float, pitch_rad: float, dt: float) -> TecsOutput:
-        """Idle throttle; pitch integrates the sink-rate error (holds TECS_LAND_SINK)."""
+        """Idle (or THR_MIN, LAND_OPTIONS); pitch integrates the sink-rate error (holds
+        TECS_LAND_SINK)."""
         p = self._params.values
         if self._flare_pitch is None:
             self._flare_pitch = pitch_rad
@@ -187,8 +189,16 @@ class Tecs:
         pland = math.radians(p["LAND_PITCH_DEG"])
         self._flare_pitch = clamp(self._flare_pitch, pland, pmax)
         pitch_dem = clamp(self._flare_pitch + 0.5 * err / tas, pland, pmax)
-        self._last_throttle, self._underspeed = 0.0, False
-        return TecsOutput(pitch_dem, 0.0, climb_dem, False)
+        throttle = self._flare_throttle()
+        self._last_throttle, self._underspeed = throttle, False
+        return TecsOutput(pitch_dem, throttle, climb_dem, False)
+
+    def _flare_throttle(self) -> float:
+        """Base throttle of the flare and the final descent: idle, or THR_MIN with ArduPlane's
+        LAND_OPTIONS bit 0 (ArduPlane's servos.cpp outputs THR_MIN instead of zero in the flare),
+        which keeps both motors running so a roll correction can push as well as pull."""
+        p = self._params.values
+        return p["THR_MIN"] / 100.0 if p["LAND_OPTIONS"] >= 1.0 else 0.0
 
 
 class PitchController:
