@@ -323,6 +323,8 @@ def test_land_options_bit0_holds_thr_min_in_the_final_descent_and_the_flare() ->
     ap = guided_autopilot(alt=2.0, vd=1.5, airspeed=10.0, vn=10.0)
     assert ap.params.set("THR_MIN", 20.0) and ap.params.set("LAND_OPTIONS", 1.0)
     assert not ap.params.set("LAND_OPTIONS", 2.0)  # only bit 0 is modelled
+    assert ap.params.explain("LAND_OPTIONS", 0.5) == (
+        "LAND_OPTIONS is a bitmask: must be a whole number, got 0.5")
     assert cmd_long(ap, HEADING, 0.0, 0.0, 3.0) == ACCEPTED
     assert cmd_int(ap, ALT, (0.0, 0.0, 0.0), 3, 0.01) == ACCEPTED
     assert ap._guided_landing(2.0) == (True, True, True)

@@ -94,7 +94,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     _p("LAND_FLARE_ALT", 3.0, 0.0, 30.0, "m", "flare below this height above the land point"),
     _p("LAND_FLARE_SEC", 2.0, 0.0, 10.0, "s", "flare when this many seconds from touchdown"),
     _p("LAND_PITCH_DEG", 3.0, -20.0, 20.0, "deg", "minimum pitch in the flare"),
-    _p("LAND_OPTIONS", 0.0, 0.0, 1.0, "", "ArduPlane's bit 0 (0 or 1): 1 holds THR_MIN instead"
+    _p("LAND_OPTIONS", 0.0, 0.0, 1.0, "bitmask", "ArduPlane's bit 0 only: 1 holds THR_MIN instead"
        " of idle in the flare and the GUIDED final descent (two-sided differential thrust)"),
     _p("LEVEL_ROLL_LIMIT", 5.0, 0.0, 45.0, "deg", "bank limit in the flare (tip clearance)"),
     _p("LAND_DISARMDELAY", 20.0, 0.0, 127.0, "s", "disarm this long after landing (0: never)"),
@@ -121,6 +121,8 @@ def _check(spec: ParamSpec, value: float) -> str | None:
             f"{spec.name} must be within [{spec.minimum}, {spec.maximum}] {spec.unit}".rstrip()
             + f", got {value!r}"
         )
+    if spec.unit == "bitmask" and value != int(value):
+        return f"{spec.name} is a bitmask: must be a whole number, got {value!r}"
     return None
 
 
