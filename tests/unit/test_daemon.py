@@ -207,6 +207,25 @@ def test_steady_setpoint_is_sent_once_then_refreshed_every_keepalive(tmp_path: P
     run(scenario)
 
 
+def test_keepalive_counts_the_autopilots_time_not_the_wall_clock(tmp_path: Path) -> None:
+    # A SITL at 10x: 3 s of autopilot time (time_boot_ms) pass in 0.3 s of the daemon's wall
+    # clock. The refresh still comes every flown second, as on the aircraft; on the wall clock
+    # it came every 10 flown seconds, and the demo's final runway target waited that long.
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a())
+        f.plane.frozen = True
+        await engage(f)
+        first = [(m.command, m.param2, m.z) for m in f.plane.setpoints()]
+        wall = f.clock.advance
+        f.clock.advance = lambda seconds: wall(seconds / 10.0)  # type: ignore[method-assign]
+        await f.fly(3.0)
+        sent = f.plane.setpoints()
+        assert [(m.command, m.param2, m.z) for m in sent] == first * 4
+        await f.stop()
+
+    run(scenario)
+
+
 def test_keepalive_parameter_takes_effect_during_the_landing(tmp_path: Path) -> None:
     # CW_KEEPALIVE is LIVE ("immediately"): a shorter period applies to the running stream.
     async def scenario() -> None:

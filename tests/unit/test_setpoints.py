@@ -72,6 +72,14 @@ def test_steady_setpoint_is_quiet_until_the_keepalive() -> None:
     assert {c.command for c in enc.encode(1.0, 0.1, 30.0, 13.0, 0.3)} == {HDG, ALT, SPD}
 
 
+def test_a_clock_that_goes_back_resends_everything() -> None:
+    # An autopilot reboot restarts time_boot_ms: the keep-alive must not wait for the old time.
+    enc = _enc()
+    enc.encode(500.0, 0.1, 30.0, 13.0, 0.3)
+    assert {c.command for c in enc.encode(2.0, 0.1, 30.0, 13.0, 0.3)} == {HDG, ALT, SPD}
+    assert enc.encode(2.5, 0.1, 30.0, 13.0, 0.3) == []
+
+
 def test_change_beyond_deadband_is_sent_at_once_even_across_north() -> None:
     enc = _enc()
     enc.encode(0.0, math.radians(359.8), 30.0, 13.0, 0.3)

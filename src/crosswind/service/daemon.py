@@ -420,7 +420,10 @@ class Daemon:
             self._log_decision(state, out, 0)
             return
         sp = out.setpoints
-        requests = self.encoder.encode(self._now(), sp.course_rad, sp.altitude_m,
+        # The keep-alive counts the autopilot's time, as the guidance does: on the wall clock a
+        # SITL at 10x refreshed its targets every 10 flown seconds, and a final runway target
+        # within the dead-band of the last one sent waited that long (the demo floated 57 m).
+        requests = self.encoder.encode(state.time_s, sp.course_rad, sp.altitude_m,
                                        sp.airspeed_mps, sp.max_bank_rad)
         assert self.session is not None
         for r in requests:

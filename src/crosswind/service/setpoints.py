@@ -109,7 +109,8 @@ class SetpointEncoder:
 
     def _due(self, command: int, value: float, band: float, now_s: float, angle: bool) -> bool:
         last = self._last.get(command)
-        if last is None or now_s - last[1] >= self.config.keepalive_s:
+        # A clock that went back (an autopilot reboot restarts time_boot_ms) re-sends too.
+        if last is None or not 0.0 <= now_s - last[1] < self.config.keepalive_s:
             return True
         diff = value - last[0]
         if angle:
@@ -124,7 +125,12 @@ class SetpointEncoder:
         airspeed_mps: float,
         max_bank_rad: float,
     ) -> list[CommandRequest]:
-        """The commands due at ``now_s`` (monotonic seconds) for this setpoint."""
+        """The commands due at ``now_s`` for this setpoint.
+
+        ``now_s`` is the clock the guidance runs on (the autopilot's time_boot_ms in the daemon,
+        the simulated time in process), so the keep-alive is in flight time: a SITL run faster
+        than real time refreshes its targets as often per flown second as the aircraft does.
+        """
         cfg = self.config
         out: list[CommandRequest] = []
         course = course_to_wire_deg(course_rad)
