@@ -3,8 +3,8 @@
 One controller, two transports (design.md): the paper scenario flown over MAVLink and in
 process, the in-process run engaged at the demo's GUIDED and first-update times, must agree at
 G within 2 m lateral, 1 m height and 0.5 m/s airspeed, with the same decision. What may differ:
-GLOBAL_POSITION_INT quantisation (1 cm, 1 cm/s), link latency, the daemon's wall-clock
-keep-alive, and which physics step each 20 Hz update lands on.
+GLOBAL_POSITION_INT quantisation (1 cm, 1 cm/s), link latency, and which physics step each
+20 Hz update lands on (the keep-alive counts the autopilot's time on both, see below).
 """
 
 from __future__ import annotations
@@ -84,6 +84,22 @@ def test_demo_lands_and_stops_on_the_runway(flights: tuple[DemoResult, Flight]) 
     # The daemon's last decision record is the stop: the demo ends on it, not on its time
     # limit, and its report says so.
     assert (r.end_reason, r.final_phase) == ("stopped", "stopped")
+
+
+def test_demo_touches_down_where_in_process_does_on_a_seed_that_floated(
+        tmp_path: pathlib.Path) -> None:
+    # Seed 3: while the keep-alive ran on the daemon's wall clock, the SITL at 10x got the final
+    # runway target 10 flown seconds late (it was within the dead-band of the last one sent),
+    # held 0.06 m on THR_MIN, floated ~57 m and rolled off the runway end (touchdown 280 m past
+    # the threshold, in process 223 m).
+    scenario = load_scenario(DEMO).with_overrides(seed=3)
+    demo = run_demo(scenario, speedup=SPEEDUP, out_dir=tmp_path)
+    local = run_scenario(scenario, guided_at_s=demo.guided_at_s or 0.0,
+                         engage_at_s=demo.flight.engaged_at_s)
+    a, b = build_report(demo.flight), build_report(local)
+    assert a.touchdown is not None and b.touchdown is not None
+    assert abs(a.touchdown.along_m - b.touchdown.along_m) <= 15.0
+    assert a.crash_reason is None and a.stop is not None and a.stop.on_runway
 
 
 def test_ctrl_c_stops_both_processes(tmp_path: pathlib.Path) -> None:
