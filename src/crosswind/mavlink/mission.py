@@ -17,7 +17,7 @@ from typing import Protocol
 
 from crosswind.mavlink.codec import MavMessage, dialect
 from crosswind.mavlink.commands import NotConnectedError
-from crosswind.mavlink.transport import MavlinkError
+from crosswind.mavlink.transport import FileLineError, MavlinkError
 
 __all__ = [
     "MissionClient",
@@ -41,14 +41,8 @@ class MissionError(MavlinkError):
     """A mission transfer that failed: names the stage, the sequence number and the cause."""
 
 
-class WplError(MavlinkError, ValueError):
+class WplError(FileLineError):
     """A QGC WPL 110 line that cannot be read: names line number, field and value."""
-
-    def __init__(self, source: str, line: int, field: str, value: str, rule: str) -> None:
-        super().__init__(f"{source}:{line}: {field} {value!r}: {rule}")
-        self.line = line
-        self.field = field
-        self.value = value
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 from crosswind.mavlink.codec import dialect
 from crosswind.mavlink.params import PARAM_ID_LEN, float32
-from crosswind.mavlink.transport import MavlinkError
+from crosswind.mavlink.transport import FileLineError
 
 __all__ = [
     "ParamFileError",
@@ -24,14 +24,8 @@ __all__ = [
 _REAL32 = dialect.MAV_PARAM_TYPE_REAL32
 
 
-class ParamFileError(MavlinkError, ValueError):
+class ParamFileError(FileLineError):
     """A parameter file line that cannot be read: names the line, the field and the value."""
-
-    def __init__(self, source: str, line: int, field: str, value: str, rule: str) -> None:
-        super().__init__(f"{source}:{line}: {field} {value!r}: {rule}")
-        self.line = line
-        self.field = field
-        self.value = value
 
 
 def _format_value(value: float) -> str:

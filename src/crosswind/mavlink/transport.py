@@ -42,6 +42,17 @@ class MavlinkError(Exception):
     """Base of every error raised by crosswind.mavlink."""
 
 
+class FileLineError(MavlinkError, ValueError):
+    """A line of a ground-station file that cannot be read: names the line, field and value
+    (the parameter files and QGC WPL missions share this shape)."""
+
+    def __init__(self, source: str, line: int, field: str, value: str, rule: str) -> None:
+        super().__init__(f"{source}:{line}: {field} {value!r}: {rule}")
+        self.line = line
+        self.field = field
+        self.value = value
+
+
 class ConnectionStringError(MavlinkError, ValueError):
     """A connection string that does not match one of the expected forms."""
 
