@@ -37,6 +37,7 @@ from test_daemon_fakes import (
 
 from crosswind.guidance.follow import VFGains
 from crosswind.mavlink.codec import dialect
+from crosswind.mavlink.session import LinkState
 from crosswind.service.config import EngagePolicy
 from crosswind.service.engagement import Engagement
 from crosswind.service.statustext import statustext_chunks
@@ -393,3 +394,40 @@ def test_a_downward_rangefinder_reaches_the_state_the_guidance_sees(tmp_path: Pa
         assert await f.stop() == 0
 
     asyncio.run(scenario())
+
+
+def test_a_cancelled_daemon_still_hands_back_and_closes_every_layer(tmp_path: Path) -> None:
+    # asyncio.run cancels the main task on an unhandled Ctrl-C: the cleanup then runs with the
+    # task's cancel count already 1, and must not stop at the first close() that awaits a task
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a())
+        await engage(f)
+        await f.fly(2.0)
+        assert f.task is not None
+        f.task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await asyncio.wait_for(f.task, 10.0)
+        assert f.plane.mode_requests == [LOITER]  # the configured hand-back
+        assert f.daemon.session is not None
+        assert f.daemon.session.link_state is LinkState.DISCONNECTED  # session.close() ran
+        others = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+        assert [t.get_name() for t in others if not t.done()] == []  # no supervisor left
+
+    run(scenario)
+
+
+def test_a_shutdown_whose_hand_back_goes_unanswered_says_so_and_still_closes(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a())
+        await engage(f)
+        await f.fly(2.0)
+        f.plane.command_results[dialect.MAV_CMD_DO_SET_MODE] = [None] * 20  # never answered
+        assert await f.stop() == 0
+        assert f.plane.mode_requests == []  # the fake heard nothing it answered
+        assert f.daemon.session is not None
+        assert f.daemon.session.link_state is LinkState.DISCONNECTED
+
+    run(scenario)
+    assert any("hand-back" in r.getMessage() and "not answered" in r.getMessage()
+               for r in caplog.records if r.levelname == "ERROR"), caplog.text

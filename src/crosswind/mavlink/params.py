@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from crosswind.aiotasks import cancel_and_wait
 from crosswind.atomicfile import atomic_write_text
 from crosswind.mavlink.codec import MavMessage, dialect
 
@@ -247,15 +248,7 @@ class ParamServer:
     async def close(self) -> None:
         for unsubscribe in self._unsubscribe:
             unsubscribe()
-        for task in list(self._tasks):
-            task.cancel()
-        for task in list(self._tasks):
-            try:
-                await task
-            except asyncio.CancelledError:
-                current = asyncio.current_task()
-                if current is not None and current.cancelling():
-                    raise
+        await cancel_and_wait(list(self._tasks))  # _finished has logged their failures
 
     async def drain(self) -> None:
         """Wait for the replies already started (tests and orderly shutdown)."""

@@ -17,6 +17,7 @@ from collections import defaultdict
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from crosswind.aiotasks import cancel_and_wait
 from crosswind.mavlink.codec import MavCodec, MavMessage, dialect
 from crosswind.mavlink.commands import CommandResult, CommandSender
 from crosswind.mavlink.transport import Transport
@@ -201,15 +202,8 @@ class MavlinkSession:
         if self._closed:
             return
         self._closed = True
-        for task in (self._task, self._rates_task):
-            if task is not None and not task.done():
-                task.cancel()
-                try:
-                    await task
-                except asyncio.CancelledError:
-                    current = asyncio.current_task()
-                    if current is not None and current.cancelling():
-                        raise
+        for error in await cancel_and_wait([self._task, self._rates_task]):
+            _log.error("session task had failed", exc_info=error)
         self.commands.close()
         await self._transport.close()
         self._set_link_state(LinkState.DISCONNECTED, "closed")

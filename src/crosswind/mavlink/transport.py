@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, cast
 
+from crosswind.aiotasks import cancel_and_wait
+
 __all__ = [
     "ConnectionSpec",
     "ConnectionStringError",
@@ -214,19 +216,6 @@ class UdpTransport(_BaseTransport):
             self._transport.close()
 
 
-async def _cancel_and_wait(task: asyncio.Task[None] | None) -> None:
-    """Cancel a helper task and wait for it, re-raising if *we* are being cancelled."""
-    if task is None or task.done():
-        return
-    task.cancel()
-    try:
-        await task
-    except asyncio.CancelledError:
-        current = asyncio.current_task()
-        if current is not None and current.cancelling():
-            raise
-
-
 class TcpClientTransport(_BaseTransport):
     """TCP client that reconnects with exponential backoff (initial .. maximum seconds)."""
 
@@ -301,7 +290,7 @@ class TcpClientTransport(_BaseTransport):
         if self._closed:
             return
         self._closed = True
-        await _cancel_and_wait(self._task)
+        await cancel_and_wait([self._task])
 
 
 class _SerialProtocol(asyncio.Protocol):

@@ -10,7 +10,6 @@ engagement machine, which hands the aircraft back in a defined state.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 import math
 import time
@@ -19,6 +18,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from crosswind.aiotasks import cancel_and_wait
 from crosswind.guidance.controller import ControllerOutput, LandingController
 from crosswind.guidance.features import plan_summary
 from crosswind.guidance.landing.machine import LandingPhase
@@ -125,13 +125,14 @@ class Daemon:
         try:
             await self._open()
             self._notifier.ready(f"waiting for the autopilot on {self.config.mavlink.connection}")
-            supervisor = asyncio.create_task(self._supervise(), name="supervisor")
-            stop = asyncio.create_task(self._stop.wait(), name="stop")
-            done, _ = await asyncio.wait({supervisor, stop}, return_when=asyncio.FIRST_COMPLETED)
-            if supervisor in done and supervisor.exception() is not None:
-                raise supervisor.exception()  # type: ignore[misc]
-            supervisor.cancel()
-            stop.cancel()
+            tasks = [asyncio.create_task(self._supervise(), name="supervisor"),
+                     asyncio.create_task(self._stop.wait(), name="stop")]
+            try:
+                await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            finally:  # cancelled here too: no supervisor may outlive the daemon
+                errors = await cancel_and_wait(tasks)
+            if errors:
+                raise errors[0]  # the supervisor failed: a fatal error
         except asyncio.CancelledError:
             await self._shutdown("cancelled")
             raise
@@ -216,13 +217,15 @@ class Daemon:
             self.engagement = t.state
             if t.action is Action.HAND_BACK:
                 log.warning("%s: %s", why, t.reason)
-                with contextlib.suppress(Exception):
+                try:
                     await asyncio.wait_for(self._hand_back(t.reason), 3.0)
-        for task in list(self._tasks):
-            task.cancel()
-        for task in list(self._tasks):
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await task
+                except TimeoutError:
+                    log.error("%s: the hand-back was not answered within 3 s: the autopilot may "
+                              "still hold the last setpoints", why)
+                except Exception:
+                    log.exception("%s: the hand-back failed", why)
+        for error in await cancel_and_wait(list(self._tasks)):
+            log.error("a daemon task had failed", exc_info=error)
         if self.params is not None:
             await self.params.close()
         if self.session is not None:
