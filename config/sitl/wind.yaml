@@ -10,6 +10,7 @@ gust_duration_s: 3.0
 gust_n_mps: 0.0
 gust_e_mps: 3.0
 gust_d_mps: 0.0
+roll_gust_8785c: false   # p_g from MIL-F-8785C's own spectrum, not the JSBSim form (study only)
 turbulence_scale:        # per-axis factors on the Dryden gusts, for sensitivity studies only
   u: 1.0                 # (e.g. crosswind campaign --plant wind.turbulence_scale.p=0: no roll
   v: 1.0                 # gust); 1 everywhere is MIL-F-8785C

@@ -173,6 +173,9 @@ class WindParams:
     gust_e_mps: float = _num(0.0)
     gust_d_mps: float = _num(0.0)
     turbulence_scale: TurbulenceScale = field(default_factory=TurbulenceScale)
+    #: p_g from MIL-F-8785C's own spectrum instead of plant-reference section 4's JSBSim form
+    #: (wind.py); a sensitivity study of the roll gust, off by default
+    roll_gust_8785c: bool = False
 
     @property
     def direction_from_rad(self) -> float:

@@ -14,6 +14,8 @@ ADD to the body rates the aero sees (a gust gradient acts like a body rotation).
 Turbulence axes follow MIL-F-8785C low altitude: u along the mean wind, v to its right, w down;
 r_g uses v_g, exact when flying along the wind axis (an approximation across it).
 Deterministic under the seed: one numpy Generator per axis, spawned from the seed.
+``roll_gust_8785c`` (wind.yaml, off) draws p_g from MIL-F-8785C's own spectrum instead (smaller
+sigma_p near the runway, longer correlation 4b / (pi V)): a sensitivity study of the roll gust.
 ``turbulence_scale`` (wind.yaml; 1 on every axis) multiplies each gust after it is drawn, q_g
 and r_g from the unscaled w_g and v_g, so that a sensitivity study can remove one axis and
 keep the others' realisation.
@@ -156,6 +158,16 @@ class _DrydenSecondOrder:
         return (_SQRT3 * self.x1 + k2 * self.x2) / math.sqrt(var)
 
 
+def _roll_gust_8785c(sc: DrydenScales, span_m: float, v_mps: float) -> tuple[float, float]:
+    """(tau_p s, sigma_p rad/s) of MIL-F-8785C's p_g spectrum,
+    Phi_p(Omega) = sigma_w^2 / L_w * 0.8 (pi L_w / 4b)^(1/3) / (1 + (4b Omega / pi)^2):
+    a first-order lag of time constant 4b / (pi V), variance its integral over Omega."""
+    b, lw = span_m, sc.L_w
+    shape = (math.pi * lw / (4.0 * b)) ** (1.0 / 3.0)
+    variance = sc.sigma_w ** 2 * 0.8 * math.pi ** 2 / (8.0 * b * lw) * shape
+    return 4.0 * b / (math.pi * v_mps), math.sqrt(variance)
+
+
 class WindModel:
     """The wind block: ``update(WindInputs, dt) -> WindSample``."""
 
@@ -232,10 +244,14 @@ class WindModel:
         vg = sc.sigma_v * self._v.step(dt, sc.L_v / v, nv())
         wg = sc.sigma_w * self._w.step(dt, sc.L_w / v, nw())
         b = self._span
-        root = math.sqrt(sc.L_w * b)
-        a = math.exp(-dt * v * 2.6 / root)
+        if self._params.roll_gust_8785c:
+            tau_p, sigma_p = _roll_gust_8785c(sc, b, v)
+            a = math.exp(-dt / tau_p)
+        else:
+            root = math.sqrt(sc.L_w * b)
+            a, sigma_p = math.exp(-dt * v * 2.6 / root), 1.9 * sc.sigma_w / root
         self._p = a * self._p + math.sqrt(1.0 - a * a) * np_()
-        pg = 1.9 * sc.sigma_w / root * self._p
+        pg = sigma_p * self._p
         tau_q = 4.0 * b / (math.pi * v)
         a = math.exp(-dt / tau_q)
         self._zq = a * self._zq + (1.0 - a) * wg

@@ -64,10 +64,10 @@ def test_dryden_high_altitude_uses_1750_ft_and_the_fig7_table() -> None:
 
 
 def _series(seed: int, n: int, dt: float, h: float = 50.0, v: float = 13.0,
-            scale: TurbulenceScale | None = None) -> np.ndarray:
+            scale: TurbulenceScale | None = None, roll_8785c: bool = False) -> np.ndarray:
     wm = WindModel(WindParams(speed_mps=3.0, direction_from_deg=270.0, turbulence=True,
-                              w20_mps=LIGHT_W20,
-                              turbulence_scale=scale or TurbulenceScale()), seed=seed)
+                              w20_mps=LIGHT_W20, turbulence_scale=scale or TurbulenceScale(),
+                              roll_gust_8785c=roll_8785c), seed=seed)
     out = np.empty((n, 6))
     for i in range(n):
         s = wm.update(WindInputs(h, v, i * dt), dt)
@@ -107,6 +107,30 @@ def test_turbulence_scale_removes_one_axis_and_keeps_the_others_realisation() ->
     steady_n = 0.0  # a westerly has no north component
     assert double_v[:, 0] - steady_n == pytest.approx(2.0 * (base[:, 0] - steady_n), abs=1e-12)
     assert np.array_equal(double_v[:, 5], base[:, 5])
+
+
+def _lag_correlation(x: np.ndarray, lag: int) -> float:
+    return float(np.corrcoef(x[:-lag], x[lag:])[0, 1])
+
+
+def test_roll_gust_forms_have_the_sigma_and_correlation_time_of_their_spectra() -> None:
+    # At 15 m, 13 m/s, b = 7 m, sigma_w = 0.1 W20: plant-reference (JSBSim) sigma_p =
+    # 1.9 sigma_w / sqrt(L_w b), tau_p = sqrt(L_w b) / (2.6 V); MIL-F-8785C's own spectrum
+    # sigma_p^2 = sigma_w^2 0.8 pi^2 / (8 b L_w) (pi L_w / 4b)^(1/3), tau_p = 4b / (pi V).
+    h, v, b, dt = 15.0, 13.0, 7.0, 0.05
+    sigma_w = 0.1 * LIGHT_W20
+    root = math.sqrt(h * b)
+    jsb = _series(5, 40_000, dt, h=h, v=v)[:, 3]
+    mil = _series(5, 40_000, dt, h=h, v=v, roll_8785c=True)[:, 3]
+    sigma_mil = sigma_w * math.sqrt(0.8 * math.pi ** 2 / (8 * b * h)
+                                    * (math.pi * h / (4 * b)) ** (1 / 3))
+    assert np.std(jsb) == pytest.approx(1.9 * sigma_w / root, rel=0.05)
+    assert np.std(mil) == pytest.approx(sigma_mil, rel=0.05)
+    assert sigma_mil / (1.9 * sigma_w / root) == pytest.approx(0.57, abs=0.01)
+    lag = 10  # 0.5 s
+    assert _lag_correlation(jsb, lag) == pytest.approx(math.exp(-0.5 * 2.6 * v / root), abs=0.03)
+    assert _lag_correlation(mil, lag) == pytest.approx(math.exp(-0.5 * math.pi * v / (4 * b)),
+                                                       abs=0.03)
 
 
 @pytest.mark.parametrize(("mapping", "message"), [
