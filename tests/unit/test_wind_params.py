@@ -59,3 +59,15 @@ def test_a_switch_outside_0_1_is_refused_with_its_name() -> None:
     values["CW_FF_ENABLE"] = 2.0
     with pytest.raises(ValueError, match=r"CW_FF_ENABLE: 2.0 is not one of 0..1"):
         ps.landing_settings(values, SPEC, LIMITS)
+
+
+def test_switches_modes_and_counts_are_whole_numbers_and_nothing_else_is() -> None:
+    specs = {s.name: s for s in ps.build_specs(SPEC, LIMITS, PolicyConfig())}
+    whole = {n for n, s in specs.items() if s.integer}
+    # every 0/1 switch and every enumeration (max <= 3, no unit) plus the two counts
+    assert whole == {n for n, s in specs.items()
+                     if s.unit == "" and s.max <= 3 and s.min == 0 and n != "CW_FLARE_GAIN"
+                     and n != "CW_PRED_MARG"} | {"CW_MAX_ATTEMPT", "CW_MAX_REFUSE"}
+    assert specs["CW_PAT_MODE"].check(2.5) == "CW_PAT_MODE: 2.5 is not a whole number"
+    assert specs["CW_ENABLE"].check(0.5) is not None
+    assert specs["CW_FLARE_GAIN"].check(0.55) is None

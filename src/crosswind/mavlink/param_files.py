@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping
 
 from crosswind.mavlink.codec import dialect
-from crosswind.mavlink.params import PARAM_ID_LEN, float32
+from crosswind.mavlink.param_spec import PARAM_ID_LEN, float32
 from crosswind.mavlink.transport import FileLineError
 
 __all__ = [

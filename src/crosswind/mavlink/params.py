@@ -1,4 +1,5 @@
-"""Parameter server for our own component (MAVLink parameter protocol) and its store.
+"""Parameter server for our own component (MAVLink parameter protocol); the spec of one
+parameter is param_spec.py, the file the values persist in param_store.py.
 
 Protocol (mavlink.io parameter protocol): PARAM_REQUEST_LIST -> every parameter as PARAM_VALUE
 with param_index / param_count, paced so a radio link is not flooded; PARAM_REQUEST_READ by id
@@ -7,6 +8,9 @@ old value when the set is rejected. A rejection is also reported to the requeste
 PARAM_ERROR (id 345, in pymavlink 2.4.50's common.xml but marked work-in-progress there, with a
 code but no text) and, because ground stations display it, a STATUSTEXT naming the parameter
 and the rule. If a future dialect drops PARAM_ERROR, only the STATUSTEXT is sent.
+A request broadcast to component 0 (MAVProxy's and pymavlink's default for the autopilot's
+parameters) for an id or an index we do not have is someone else's and is ignored silently,
+as ArduPilot and MAVSDK do; a set of the wrong type is TYPE_MISMATCH (code 7).
 All our parameters are REAL32, the only type every ground station handles without bytewise
 encoding.
 """
@@ -15,20 +19,20 @@ from __future__ import annotations
 
 import asyncio
 import enum
-import json
 import logging
-import math
-import os
-import re
-import struct
-from collections.abc import Awaitable, Callable, Mapping, Sequence
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol
 
 from crosswind.aiotasks import cancel_and_wait
-from crosswind.atomicfile import atomic_write_text
 from crosswind.mavlink.codec import MavMessage, dialect
+from crosswind.mavlink.param_spec import PARAM_ID_LEN, ParamSpec, float32
+from crosswind.mavlink.param_store import (
+    ParamStore,
+    ParamStoreCorrupt,
+    ParamStoreError,
+    accept_stored,
+)
 
 __all__ = [
     "ApplyDecision",
@@ -36,61 +40,21 @@ __all__ = [
     "ParamServer",
     "ParamSpec",
     "ParamStore",
+    "ParamStoreCorrupt",
+    "ParamStoreError",
+    "accept_stored",
     "float32",
 ]
 
 _log = logging.getLogger(__name__)
 
-PARAM_ID_LEN = 16
-_NAME_RULE = re.compile(r"^[A-Z][A-Z0-9_]{0,15}$")
 _REAL32 = dialect.MAV_PARAM_TYPE_REAL32
 _STATUSTEXT_LEN = 50
 # MAV_PARAM_ERROR codes (common.xml); literal because the enum is work-in-progress upstream.
 _DOES_NOT_EXIST = 1
 _OUT_OF_RANGE = 2
 _PERMISSION_DENIED = 3
-
-
-def float32(value: float) -> float:
-    """The value as the nearest IEEE single, the precision PARAM_VALUE carries."""
-    return float(struct.unpack("<f", struct.pack("<f", value))[0])
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One tunable: name <= 16 chars (upper case, digits, '_'), REAL32, range [min, max]."""
-
-    name: str
-    default: float
-    min: float
-    max: float
-    unit: str = ""
-    description: str = ""
-    reboot_required: bool = False
-    when_effective: str = "immediately"
-
-    def __post_init__(self) -> None:
-        if not _NAME_RULE.match(self.name):
-            raise ValueError(
-                f"ParamSpec name {self.name!r}: the rule is 1-{PARAM_ID_LEN} characters of "
-                "A-Z, 0-9 and '_', starting with a letter"
-            )
-        for field_name in ("default", "min", "max"):
-            value = getattr(self, field_name)
-            if not math.isfinite(value):
-                raise ValueError(f"ParamSpec {self.name}: {field_name} {value} is not finite")
-        if not self.min <= self.default <= self.max:
-            raise ValueError(
-                f"ParamSpec {self.name}: default {self.default} is outside [{self.min}, {self.max}]"
-            )
-
-    def check(self, value: float) -> str | None:
-        """None if value is acceptable, else the broken rule (bounds compared as float32)."""
-        if not math.isfinite(value):
-            return f"{self.name}: {value} is not finite"
-        if not float32(self.min) <= value <= float32(self.max):
-            return f"{self.name}: {value:g} outside [{self.min:g}, {self.max:g}]"
-        return None
+_TYPE_MISMATCH = 7  # common.xml master; pymavlink 2.4.50 names only 1..5
 
 
 class ApplyOutcome(enum.Enum):
@@ -107,62 +71,6 @@ class ApplyDecision:
 
 #: apply(name, old, new) -> decision; e.g. REFUSED("not during an approach").
 ApplyCallback = Callable[[str, float, float], ApplyDecision]
-
-
-# -- persistence -----------------------------------------------------------------------------
-
-_FORMAT = "crosswind-params"
-
-
-class ParamStore:
-    """JSON file of {name: value}; written atomically, a corrupted file is moved aside."""
-
-    def __init__(self, path: str | os.PathLike[str]) -> None:
-        self.path = Path(path)
-        self.last_error: str | None = None
-
-    def load(self) -> dict[str, float]:
-        """The stored values ({} if there is no file). A file that cannot be read is renamed to
-        `<name>.corrupt-N` (never overwritten) and reported in `last_error`; {} is returned so
-        the defaults are used."""
-        self.last_error = None
-        try:
-            text = self.path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            return {}
-        try:
-            doc = json.loads(text)
-            if not isinstance(doc, dict) or doc.get("format") != _FORMAT:
-                raise ValueError(f"'format' is not {_FORMAT!r}")
-            values = doc.get("values")
-            if not isinstance(values, dict):
-                raise ValueError("'values' is not an object")
-            out: dict[str, float] = {}
-            for name, value in values.items():
-                if isinstance(value, bool) or not isinstance(value, int | float):
-                    raise ValueError(f"value of {name!r} is {value!r}, not a number")
-                out[str(name)] = float(value)
-            return out
-        except ValueError as exc:  # json.JSONDecodeError is a ValueError
-            aside = self._move_aside()
-            self.last_error = f"{self.path}: unreadable ({exc}); kept as {aside}; using defaults"
-            _log.error("%s", self.last_error)
-            return {}
-
-    def _move_aside(self) -> Path:
-        n = 0
-        while True:
-            aside = self.path.with_name(f"{self.path.name}.corrupt-{n}")
-            if not aside.exists():
-                os.replace(self.path, aside)
-                return aside
-            n += 1
-
-    def save(self, values: Mapping[str, float]) -> None:
-        """Write temp file in the same directory, fsync, rename over, fsync the directory:
-        a crash at any point leaves either the old or the new file, never a mix."""
-        text = json.dumps({"format": _FORMAT, "values": dict(values)}, indent=1, sort_keys=True)
-        atomic_write_text(self.path, text + "\n")
 
 
 # -- the server ------------------------------------------------------------------------------
@@ -219,6 +127,10 @@ class ParamServer:
         self.values: dict[str, float] = {s.name: float32(s.default) for s in specs}
         self.deferred: dict[str, str] = {}
         self._stored: set[str] = set()
+        #: entries of the file not taken (another version's names, values out of range): kept
+        #: in it, so a downgrade and upgrade loses nothing, until that name is set here
+        self._kept: dict[str, float] = {}
+        self._save_lock = asyncio.Lock()
         self.load_warnings: list[str] = []
         self._list_task: asyncio.Task[None] | None = None
         self._tasks: set[asyncio.Task[None]] = set()
@@ -234,14 +146,11 @@ class ParamServer:
         stored = store.load()
         if store.last_error:
             self.load_warnings.append(store.last_error)
-        for name, value in stored.items():
-            spec = self.specs.get(name)
-            problem = "unknown parameter" if spec is None else spec.check(float32(value))
-            if problem:
-                self.load_warnings.append(f"{store.path}: {name}={value}: {problem}; default used")
-                continue
-            self.values[name] = float32(value)
-            self._stored.add(name)
+        accepted, warnings = accept_stored(self.specs, stored, store.path)
+        self.values.update(accepted)
+        self._stored.update(accepted)
+        self._kept = {n: v for n, v in stored.items() if n not in accepted}
+        self.load_warnings += warnings
         for warning in self.load_warnings:
             _log.warning("%s", warning)
 
@@ -267,12 +176,21 @@ class ParamServer:
         problem = spec.check(value)
         if problem is not None:
             raise ValueError(problem)
-        self.values[name] = float32(value)
-        self._stored.add(name)
-        self._persist()
+        decision = self._decide(spec, self.values[name], value)  # as a PARAM_SET would be
+        if decision.outcome is ApplyOutcome.REFUSED:
+            raise ValueError(f"{name} refused: {decision.reason}")
+        self._apply(spec, value, decision)
         await self._send_value(name)
+        await self._persist()
 
     # -- message handlers (called from the session's receive path) --------------------------
+
+    def _to_us_alone(self, msg: MavMessage) -> bool:
+        """Addressed to this component, not broadcast. MAVProxy and pymavlink address the
+        autopilot's parameters to component 0: an id or index we do not have is then someone
+        else's, and is ignored silently as ArduPilot and MAVSDK do (no PARAM_ERROR, no
+        STATUSTEXT warning for every autopilot parameter a ground station touches)."""
+        return int(msg.target_component) == self._link.component_id
 
     def _for_us(self, msg: MavMessage) -> bool:
         # Component 0 is MAV_COMP_ID_ALL: a broadcast request every component answers.
@@ -316,13 +234,16 @@ class ParamServer:
         if msg.param_index == -1:
             name = msg.param_id
             if name not in self.specs:
-                self._spawn(self._report(who, name, -1, "unknown parameter", _DOES_NOT_EXIST))
+                if self._to_us_alone(msg):
+                    self._spawn(self._report(who, name, -1, "unknown parameter",
+                                             _DOES_NOT_EXIST))
                 return
         elif 0 <= msg.param_index < len(self._order):
             name = self._order[msg.param_index]
         else:
-            text = f"index {msg.param_index} out of range"
-            self._spawn(self._report(who, "", msg.param_index, text, _DOES_NOT_EXIST))
+            if self._to_us_alone(msg):
+                text = f"index {msg.param_index} out of range"
+                self._spawn(self._report(who, "", msg.param_index, text, _DOES_NOT_EXIST))
             return
         self._spawn(self._send_value(name))
 
@@ -333,7 +254,8 @@ class ParamServer:
         spec = self.specs.get(name)
         who = _requester(msg)
         if spec is None:
-            self._spawn(self._report(who, name, -1, "unknown parameter", _DOES_NOT_EXIST))
+            if self._to_us_alone(msg):
+                self._spawn(self._report(who, name, -1, "unknown parameter", _DOES_NOT_EXIST))
             return
         self._spawn(self._handle_set(who, spec, float(msg.param_value), int(msg.param_type)))
 
@@ -342,28 +264,35 @@ class ParamServer:
     ) -> None:
         name = spec.name
         old = self.values[name]
+        index = self._order.index(name)
         if param_type != _REAL32:
-            problem: str | None = f"{name}: type {param_type}, the rule is REAL32 ({_REAL32})"
-        else:
-            problem = spec.check(value)
+            text = f"{name}: type {param_type}, the rule is REAL32 ({_REAL32})"
+            await self._report(who, name, index, text, _TYPE_MISMATCH, echo=True)
+            return
+        problem = spec.check(value)
         if problem is not None:
-            await self._report(who, name, -1, problem, _OUT_OF_RANGE, echo=True)
+            await self._report(who, name, index, problem, _OUT_OF_RANGE, echo=True)
             return
         decision = self._decide(spec, old, value)
         if decision.outcome is ApplyOutcome.REFUSED:
             text = f"{name} refused: {decision.reason}"
-            await self._report(who, name, -1, text, _PERMISSION_DENIED, echo=True)
+            await self._report(who, name, index, text, _PERMISSION_DENIED, echo=True)
             return
-        self.values[name] = float32(value)
-        self._stored.add(name)
-        if decision.outcome is ApplyOutcome.DEFERRED:
-            self.deferred[name] = decision.reason
-        else:
-            self.deferred.pop(name, None)
-        self._persist()
+        self._apply(spec, value, decision)
+        # answered at once, as ArduPilot does; the write to storage follows
         await self._send_value(name)
         if decision.outcome is ApplyOutcome.DEFERRED:
             await self._statustext(f"{name} set, effective {decision.reason}")
+        await self._persist()
+
+    def _apply(self, spec: ParamSpec, value: float, decision: ApplyDecision) -> None:
+        self.values[spec.name] = float32(value)
+        self._stored.add(spec.name)
+        self._kept.pop(spec.name, None)
+        if decision.outcome is ApplyOutcome.DEFERRED:
+            self.deferred[spec.name] = decision.reason
+        else:
+            self.deferred.pop(spec.name, None)
 
     def _decide(self, spec: ParamSpec, old: float, new: float) -> ApplyDecision:
         if self._on_set is None:
@@ -374,16 +303,21 @@ class ParamServer:
             _log.exception("apply callback failed for %s", spec.name)
             return ApplyDecision(ApplyOutcome.REFUSED, f"apply failed: {exc}")
 
-    def _persist(self) -> None:
+    async def _persist(self) -> None:
         """Save only what was set (by a ground station, an import or an earlier run): the
-        others keep following the configuration files' defaults."""
+        others keep following the configuration files' defaults. The two fsyncs run off the
+        event loop (an SD card can take tens of ms), one save at a time so the last one
+        written is the newest."""
         if self._store is None:
             return
-        try:
-            self._store.save({n: self.values[n] for n in self._order if n in self._stored})
-        except OSError as exc:
-            # The value is in force but would not survive a restart: say so loudly.
-            _log.error("saving parameters to %s failed: %s", self._store.path, exc)
+        async with self._save_lock:
+            values = {**self._kept,
+                      **{n: self.values[n] for n in self._order if n in self._stored}}
+            try:
+                await asyncio.to_thread(self._store.save, values)
+            except OSError as exc:
+                # The value is in force but would not survive a restart: say so loudly.
+                _log.error("saving parameters to %s failed: %s", self._store.path, exc)
 
     # -- senders ----------------------------------------------------------------------------
 

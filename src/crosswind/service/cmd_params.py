@@ -21,9 +21,7 @@ import argparse
 import dataclasses
 import math
 import pathlib
-import shutil
 import sys
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -34,7 +32,14 @@ from crosswind.mavlink.param_files import (
     parse_mp_param,
     parse_qgc_params,
 )
-from crosswind.mavlink.params import ParamSpec, ParamStore, float32
+from crosswind.mavlink.params import (
+    ParamSpec,
+    ParamStore,
+    ParamStoreCorrupt,
+    ParamStoreError,
+    accept_stored,
+    float32,
+)
 from crosswind.service import param_schema as ps
 from crosswind.service.config import ConfigError, DaemonConfig, load_config
 from crosswind.service.landing_mission import landing_for
@@ -85,42 +90,24 @@ def load_context(config_path: str | pathlib.Path,
     specs = ps.build_specs(landing.spec, landing.limits, cfg.policies)
     store = ParamStore(cfg.state_dir / STORE_NAME)
     raw = _read_store(store)
-    by_name = {s.name: s for s in specs}
-    stored: dict[str, float] = {}
-    warnings: list[str] = []
-    for name, value in raw.items():
-        # The same acceptance rule as ParamServer._load, so export shows what the daemon flies.
-        spec = by_name.get(name)
-        problem = "unknown parameter" if spec is None else spec.check(float32(value))
-        if problem:
-            warnings.append(f"{store.path}: {name}={value:g}: {problem}; the daemon uses the "
-                            "default")
-            continue
-        stored[name] = float32(value)
+    stored, warnings = accept_stored({s.name: s for s in specs}, raw, store.path)
     values = {s.name: float32(s.default) for s in specs}
     values.update(stored)
     return ParamContext(cfg, landing, specs, store, stored, values, warnings)
 
 
 def _read_store(store: ParamStore) -> dict[str, float]:
-    """The store's content without side effects. ParamStore.load moves a corrupt file aside,
-    which only the daemon should do, so a copy is loaded; here a corrupt store is an error."""
-    with tempfile.TemporaryDirectory() as tmp:
-        copy = pathlib.Path(tmp) / store.path.name
-        try:
-            shutil.copyfile(store.path, copy)
-        except FileNotFoundError:
-            return {}
-        except OSError as exc:  # e.g. state_dir is 0750 and we are not in its group
-            raise ParamsCommandError([f"{store.path}: cannot read: {exc.strerror or exc}; run "
-                                      "as the daemon's user (sudo -u crosswind ...)"]) from None
-        probe = ParamStore(copy)
-        values = probe.load()
-        if probe.last_error is not None:
-            reason = probe.last_error.split("; kept as", 1)[0].replace(str(copy), "")
-            raise ParamsCommandError([f"{store.path}{reason}; fix or remove it (the daemon "
-                                      "would move it aside and start with the defaults)"])
-    return values
+    """The store's content without side effects (moving a corrupt file aside is the
+    daemon's job); here a corrupt or unreadable store is an error."""
+    try:
+        return store.read()
+    except ParamStoreError as exc:  # e.g. state_dir is 0750 and we are not in its group
+        raise ParamsCommandError([f"{exc}; run as the daemon's user (sudo -u crosswind ...)"]
+                                 ) from None
+    except ParamStoreCorrupt as exc:
+        raise ParamsCommandError([f"{store.path}: unreadable ({exc}); fix or remove it (the "
+                                  "daemon would move it aside and start with the defaults)"]
+                                 ) from None
 
 
 # -- reading a parameter file with every problem reported --------------------------------------

@@ -50,7 +50,16 @@ autopilot's WIND message when valid, else crosswind's own estimate, 2 only the o
 
 def _p(name: str, default: float, lo: float, hi: float, unit: str, text: str,
        when: str = NEXT_PATTERN) -> ParamSpec:
-    return ParamSpec(name, float(default), lo, hi, unit, text, when_effective=when)
+    return ParamSpec(name, float(default), lo, hi, unit, text, when_effective=when,
+                     integer=name in _WHOLE)
+
+
+#: switches, enumerations and counts: a ground station's 0.5 is refused, not rounded later
+_WHOLE = frozenset({
+    "CW_ENABLE", "CW_PAT_MODE", "CW_MAX_ATTEMPT", "CW_FINAL_POL", "CW_HANDBACK",
+    "CW_MAX_REFUSE", "CW_WIND_SRC", "CW_WIND_RMIN", "CW_FF_ENABLE", "CW_FEAS_ENABLE",
+    "CW_WIND_PLACE", "CW_WIN_PREDICT", "CW_RNG_LAND", "CW_TROCHOID",
+})
 
 
 def build_specs(spec: LandingSpec, limits: AircraftLimits, policies: PolicyConfig

@@ -98,7 +98,7 @@ def test_corrupted_file_is_kept_aside_and_reported(
     assert aside.read_text() == content
     assert store.last_error is not None
     assert str(path) in store.last_error and cause in store.last_error
-    assert str(aside) in store.last_error
+    assert f"kept as {aside.name}" in store.last_error
     # A second corruption does not overwrite the first one kept aside.
     path.write_text("garbage 2")
     store.load()

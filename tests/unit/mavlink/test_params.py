@@ -17,6 +17,7 @@ from crosswind.mavlink.params import (
     ParamServer,
     ParamSpec,
     ParamStore,
+    ParamStoreError,
     float32,
 )
 from crosswind.mavlink.session import MavlinkSession, SessionConfig
@@ -228,7 +229,7 @@ def test_rejections_also_send_param_error_to_the_requester() -> None:
         await server.drain()
         assert errors(gcs.heard()) == [
             (255, 190, "CW_NOPE", -1, dialect.MAV_PARAM_ERROR_DOES_NOT_EXIST),
-            (255, 190, "CW_WIN_LAT", -1, dialect.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE),
+            (255, 190, "CW_WIN_LAT", 2, dialect.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE),
             (255, 190, "", 7, dialect.MAV_PARAM_ERROR_DOES_NOT_EXIST),
         ]
         await server.close()
@@ -339,8 +340,8 @@ def test_stored_value_out_of_range_or_unknown_falls_back_to_default(tmp_path: Pa
         server, _, _ = await setup(store=ParamStore(path))
         assert server["CW_WIN_LAT"] == 6.0
         assert server.load_warnings == [
-            f"{path}: CW_GONE=1.0: unknown parameter; default used",
-            f"{path}: CW_WIN_LAT=50.0: CW_WIN_LAT: 50 outside [1, 20]; default used",
+            f"{path}: CW_GONE=1: unknown parameter; default used",
+            f"{path}: CW_WIN_LAT=50: CW_WIN_LAT: 50 outside [1, 20]; default used",
         ]
         await server.close()
 
@@ -372,3 +373,115 @@ def test_param_spec_rules() -> None:
         ParamSpec("CW_X", 3.0, 0.0, 2.0)
     with pytest.raises(ValueError, match="duplicate parameter names"):
         ParamServer(MavlinkSession(FakeTransport()), [SPECS[0], SPECS[0]])
+
+
+def test_broadcast_requests_for_someone_elses_parameters_are_ignored_silently() -> None:
+    # MAVProxy / pymavlink address the autopilot's parameters to component 0: RTL_ALT or an
+    # index beyond ours is the autopilot's business, not a failure to report on every change.
+    async def scenario() -> None:
+        server, gcs, _ = await setup()
+        gcs.say(dialect.MAVLink_param_set_message(1, 0, b"RTL_ALT", 50.0, REAL32))
+        gcs.say(dialect.MAVLink_param_request_read_message(1, 0, b"RTL_ALT", -1))
+        gcs.say(dialect.MAVLink_param_request_read_message(1, 0, b"", 512))
+        await server.drain()
+        assert gcs.heard() == []
+        # ...while our own parameters still answer a broadcast
+        gcs.say(dialect.MAVLink_param_set_message(1, 0, b"CW_WIN_LAT", 7.0, REAL32))
+        await server.drain()
+        assert values(gcs.heard()) == [("CW_WIN_LAT", 7.0, 2, 3)]
+        await server.close()
+
+    run(scenario)
+
+
+def test_a_set_of_the_wrong_type_is_a_type_mismatch_with_the_old_value_echoed() -> None:
+    async def scenario() -> None:
+        server, gcs, _ = await setup()
+        gcs.set("CW_WIN_LAT", 7.0, param_type=dialect.MAV_PARAM_TYPE_INT32)
+        await server.drain()
+        heard = gcs.heard()
+        assert errors(heard) == [(255, 190, "CW_WIN_LAT", 2, 7)]  # MAV_PARAM_ERROR_TYPE_MISMATCH
+        assert values(heard) == [("CW_WIN_LAT", 6.0, 2, 3)]
+        assert server["CW_WIN_LAT"] == 6.0
+        await server.close()
+
+    run(scenario)
+
+
+def test_a_switch_takes_only_whole_numbers() -> None:
+    switch = ParamSpec("CW_SWITCH", 1.0, 0.0, 1.0, integer=True)
+    assert switch.check(0.0) is None and switch.check(1.0) is None
+    assert switch.check(0.5) == "CW_SWITCH: 0.5 is not a whole number"
+
+    async def scenario() -> None:
+        transport = FakeTransport()
+        session = MavlinkSession(transport, SessionConfig(system_id=1), now=FakeClock())
+        server = ParamServer(session, [switch])
+        gcs = Gcs(transport)
+        gcs.set("CW_SWITCH", 0.5)
+        await server.drain()
+        assert values(gcs.heard()) == [("CW_SWITCH", 1.0, 0, 1)]  # refused: the old value
+        await server.close()
+
+    run(scenario)
+
+
+@pytest.mark.parametrize("text", ['{"format": "crosswind-params", "values": {"CW_WIN_LAT": 1e39}}',
+                                  '{"format": "crosswind-params", "values": {"CW_WIN_LAT": 1'
+                                  + "0" * 400 + "}}",
+                                  "\xff\xfe not text"])
+def test_a_store_with_values_no_single_can_hold_starts_on_the_defaults(
+        tmp_path: Path, text: str) -> None:
+    path = tmp_path / "params.json"
+    path.write_bytes(text.encode("latin-1"))
+
+    async def scenario() -> None:
+        server, _, _ = await setup(store=ParamStore(path))  # no OverflowError
+        assert server["CW_WIN_LAT"] == 6.0
+        assert len(server.load_warnings) == 1 and str(path) in server.load_warnings[0]
+        await server.close()
+
+    run(scenario)
+
+
+def test_a_store_that_cannot_be_read_at_all_is_fatal_and_says_which_file(tmp_path: Path) -> None:
+    path = tmp_path / "params.json"
+    path.mkdir()  # e.g. a bad bind mount: the stored CW_ENABLE cannot be known
+    with pytest.raises(ParamStoreError, match=r"params\.json: cannot read: Is a directory"):
+        ParamStore(path).load()
+    assert path.is_dir()  # nothing moved or replaced
+
+
+def test_a_local_set_asks_the_apply_callback_like_a_param_set() -> None:
+    def refuse(name: str, old: float, new: float) -> ApplyDecision:
+        return ApplyDecision(ApplyOutcome.REFUSED, "not during an approach")
+
+    async def scenario() -> None:
+        server, gcs, _ = await setup(on_set=refuse)
+        with pytest.raises(ValueError, match="CW_WIN_LAT refused: not during an approach"):
+            await server.set_value("CW_WIN_LAT", 4.0)
+        assert server["CW_WIN_LAT"] == 6.0
+        assert values(gcs.heard()) == []
+        await server.close()
+
+    run(scenario)
+
+
+def test_entries_the_server_does_not_take_stay_in_the_file_until_set_here(tmp_path: Path) -> None:
+    # A downgrade that does not know CW_NEWER, then an upgrade: the value is still there.
+    path = tmp_path / "params.json"
+    ParamStore(path).save({"CW_NEWER": 3.0, "CW_WIN_LAT": 50.0, "CW_CHI_INF": 0.6})
+
+    async def scenario() -> None:
+        server, gcs, _ = await setup(store=ParamStore(path))
+        gcs.set("CW_KPATH_LINE", 0.2)
+        await server.drain()
+        assert ParamStore(path).load() == {"CW_NEWER": 3.0, "CW_WIN_LAT": 50.0,
+                                           "CW_CHI_INF": float32(0.6),
+                                           "CW_KPATH_LINE": float32(0.2)}
+        gcs.set("CW_WIN_LAT", 7.0)  # set here: the stored out-of-range value is replaced
+        await server.drain()
+        assert ParamStore(path).load()["CW_WIN_LAT"] == 7.0
+        await server.close()
+
+    run(scenario)
