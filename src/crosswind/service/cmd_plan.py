@@ -13,6 +13,7 @@ import pathlib
 import sys
 from typing import Any
 
+from crosswind.atomicfile import atomic_savefig
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.pattern import (
     DEFAULT_ACCEPTANCE_M,
@@ -90,8 +91,9 @@ def pattern_as_dict(p: LandingPattern) -> dict[str, Any]:
     }
 
 
-def plot_pattern(p: LandingPattern, out: pathlib.Path) -> None:
-    """2D track (east right, north up) and altitude profile along the path, to a PNG."""
+def plot_pattern(p: LandingPattern, out: pathlib.Path) -> pathlib.Path:
+    """2D track (east right, north up) and altitude profile along the path, to a PNG (or the
+    format of ``out``'s suffix); the path written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,8 +124,10 @@ def plot_pattern(p: LandingPattern, out: pathlib.Path) -> None:
     ax2.set_ylabel("height above the runway (m)")
     ax2.grid(True)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    try:
+        return atomic_savefig(fig, out, dpi=100)  # a failed write keeps the old file
+    finally:
+        plt.close(fig)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -355,12 +355,16 @@ def configuration_markdown() -> str:
 
 
 def write_docs(directory: pathlib.Path, config: str | pathlib.Path) -> list[pathlib.Path]:
-    """Write parameters.md and configuration.md into `directory`; returns the paths."""
-    directory.mkdir(parents=True, exist_ok=True)
+    """Write parameters.md and configuration.md into `directory`; returns the paths. Both are
+    generated before either is written, and each is replaced atomically (an OSError leaves the
+    file it would have replaced)."""
+    from crosswind.atomicfile import atomic_write_text
+
     out = []
-    for name, text in ((PARAMETERS_FILE, parameters_markdown(config)),
-                       (CONFIGURATION_FILE, configuration_markdown())):
+    docs = ((PARAMETERS_FILE, parameters_markdown(config)),
+            (CONFIGURATION_FILE, configuration_markdown()))
+    for name, text in docs:
         path = directory / name
-        path.write_text(text, encoding="utf-8")
+        atomic_write_text(path, text, new_mode=None)
         out.append(path)
     return out

@@ -29,7 +29,6 @@ import hashlib
 import json
 import math
 import multiprocessing
-import os
 import pathlib
 import sys
 import time
@@ -40,6 +39,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from crosswind.atomicfile import atomic_write_text
 from crosswind.sim.scenario import (
     MODES,
     Scenario,
@@ -350,11 +350,14 @@ def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[di
                 raise CampaignError(f"--resume: {k} {v!r} differs from the campaign in "
                                     f"{out_dir} ({k} {old.get(k)!r}): use the same value or "
                                     "another --out")
-    manifest.write_text(json.dumps(spec.manifest(), indent=1) + "\n")
-    # Rewrite without a torn last line, so that appends start on a line of their own.
-    tmp = results.with_suffix(".tmp")
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in done))
-    os.replace(tmp, results)
+    try:
+        atomic_write_text(manifest, json.dumps(spec.manifest(), indent=1) + "\n", new_mode=None)
+        # Rewrite without a torn last line, so that appends start on a line of their own (an
+        # atomic replace: a failed rewrite keeps every run).
+        atomic_write_text(results, "".join(json.dumps(r) + "\n" for r in done), new_mode=None)
+    except OSError as exc:
+        raise CampaignError(f"--out: cannot write {exc.filename}: {exc.strerror or exc}"
+                            ) from None
     return done
 
 

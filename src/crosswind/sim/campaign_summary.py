@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from crosswind.atomicfile import atomic_savefig, atomic_write_text
+
 Z95 = 1.959963984540054
 
 
@@ -117,7 +119,7 @@ def summarise(records: Sequence[dict[str, Any]]) -> list[Cell]:
 
 def _landed(r: dict[str, Any]) -> bool:
     stop = r.get("stop")
-    return not r["crashed"] and bool(stop) and bool(stop["on_runway"])
+    return not r["crashed"] and isinstance(stop, dict) and bool(stop.get("on_runway"))
 
 
 def _condition(c: Cell) -> str:
@@ -200,21 +202,21 @@ def plot_rates(cells: Sequence[Cell], path: pathlib.Path) -> pathlib.Path:
         ax.grid(True, lw=0.3)
     axes[0].set_ylabel("rate (Wilson 95 % interval)")
     axes[0].legend(fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    try:
+        return atomic_savefig(fig, path, dpi=80)  # a failed write keeps the old plot
+    finally:
+        plt.close(fig)
 
 
 def write_summary(records: Sequence[dict[str, Any]],
                   out_dir: str | pathlib.Path) -> list[pathlib.Path]:
-    """summary.md, summary.csv and rates.png into ``out_dir``; their paths."""
+    """summary.md, summary.csv and rates.png into ``out_dir``; their paths. Each is replaced
+    atomically: a failed write (OSError) leaves the file it would have replaced."""
     d = pathlib.Path(out_dir)
-    d.mkdir(parents=True, exist_ok=True)
     cells = summarise(records)
-    (d / "summary.md").write_text(markdown_table(cells))
-    (d / "summary.csv").write_text(csv_table(cells))
+    atomic_write_text(d / "summary.md", markdown_table(cells), new_mode=None)
+    atomic_write_text(d / "summary.csv", csv_table(cells), new_mode=None)
     return [d / "summary.md", d / "summary.csv", plot_rates(cells, d / "rates.png")]
 
 
@@ -240,7 +242,8 @@ def doc_section(name: str, command: str, cells: Sequence[Cell], plot: str) -> st
 
 
 def update_doc(doc: pathlib.Path, name: str, section: str) -> None:
-    """Replace campaign ``name``'s section of ``doc`` (or append it); the rest is kept."""
+    """Replace campaign ``name``'s section of ``doc`` (or append it); the rest is kept, and
+    all of it if the write fails (the file is replaced atomically)."""
     text = doc.read_text() if doc.exists() else "# Landing campaigns\n"
     begin, end = f"<!-- BEGIN campaign {name} ", f"<!-- END campaign {name} -->"
     if begin in text and end in text:
@@ -249,7 +252,7 @@ def update_doc(doc: pathlib.Path, name: str, section: str) -> None:
         text = text[:a] + section + text[b:]
     else:
         text = text.rstrip() + "\n\n" + section + "\n"
-    doc.write_text(text)
+    atomic_write_text(doc, text, new_mode=None)
 
 
 __all__ = ["Cell", "Rate", "csv_table", "doc_section", "markdown_table", "plot_rates",

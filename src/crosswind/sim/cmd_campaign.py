@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import shutil
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -83,10 +82,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"\ncrosswind campaign: interrupted; finished runs are in {args.out}: "
               "continue with --resume", file=sys.stderr)
         return 130
-    paths = write_summary(records, args.out)
     print(markdown_table(summarise(records)), end="")
-    if args.doc:
-        paths.append(_document(args, spec, records, paths[-1]))
+    try:
+        paths = write_summary(records, args.out)
+        if args.doc:
+            paths.append(_document(args, spec, records, paths[-1]))
+    except OSError as exc:
+        # Each output is replaced atomically: the one that failed is as it was before.
+        print(f"crosswind campaign: cannot write {exc.filename}: {exc.strerror or exc}; the "
+              f"runs are kept in {args.out}: run again with --resume to write the summary",
+              file=sys.stderr)
+        return 1
     print("wrote " + " ".join(str(p) for p in paths), file=sys.stderr)
     return 0
 
@@ -110,13 +116,13 @@ def _command(args: argparse.Namespace, spec: CampaignSpec) -> str:
 
 def _document(args: argparse.Namespace, spec: CampaignSpec, records: list[dict[str, Any]],
               plot: pathlib.Path) -> pathlib.Path:
+    from crosswind.atomicfile import atomic_write_bytes
     from crosswind.sim.campaign_summary import doc_section, summarise, update_doc
 
     doc = pathlib.Path(args.doc)
     name = pathlib.Path(args.out).name
     figure = doc.parent / "figures" / f"{name}.png"
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(plot, figure)
+    atomic_write_bytes(figure, plot.read_bytes(), new_mode=None)
     section = doc_section(name, _command(args, spec), summarise(records),
                           str(figure.relative_to(doc.parent)))
     update_doc(doc, name, section)

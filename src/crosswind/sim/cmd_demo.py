@@ -31,6 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from crosswind.atomicfile import atomic_write_text
     from crosswind.sim.demo import DemoError, run_demo
     from crosswind.sim.plots import write_plots
     from crosswind.sim.report import build_report, format_text, to_json
@@ -70,10 +71,14 @@ def run(args: argparse.Namespace) -> int:
     report = build_report(result.flight)
     text = format_text(report)
     print(to_json(report) if args.json else text)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.txt").write_text(text + "\n")
-    (out / "report.json").write_text(to_json(report) + "\n")
-    paths = write_plots(result.flight, out)
+    try:  # each replaced atomically: a failed write keeps the file it would have replaced
+        atomic_write_text(out / "report.txt", text + "\n", new_mode=None)
+        atomic_write_text(out / "report.json", to_json(report) + "\n", new_mode=None)
+        paths = write_plots(result.flight, out)
+    except OSError as exc:
+        print(f"crosswind demo: cannot write {exc.filename}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
     print(f"demo took {result.wall_s:.1f} s; plots: " + " ".join(str(p) for p in paths),
           file=info)
     return 0

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from crosswind.atomicfile import atomic_savefig
 from crosswind.guidance.landing.sample import sample_pattern
 from crosswind.sim.runner import Flight
 
@@ -117,14 +118,15 @@ def plot_lateral(flight: Flight, path: pathlib.Path) -> pathlib.Path:
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    fig.clf()
+    """Rendered in memory, then replaced atomically: a failed write keeps the old plot."""
     import matplotlib.pyplot as plt
 
-    plt.close(fig)
-    return path
+    try:
+        fig.tight_layout()
+        return atomic_savefig(fig, path, dpi=110)
+    finally:
+        fig.clf()
+        plt.close(fig)
 
 
 def write_plots(flight: Flight, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
