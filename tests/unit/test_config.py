@@ -92,3 +92,21 @@ def test_require_signed_without_a_key_is_refused(cfgdir) -> None:
 def test_booleans_are_not_numbers(cfgdir) -> None:
     with pytest.raises(ConfigError, match="system_id: True: must be an integer"):
         load_config(_write(cfgdir, BASE + "mavlink: {system_id: true}\n"))
+
+
+@pytest.mark.parametrize(("logging", "problem"), [
+    ('{tlog: "false"}', "logging.tlog: 'false': must be true or false"),
+    ("{decisions: 0}", "logging.decisions: 0: must be true or false"),
+])
+def test_bad_logging_switches_are_refused_not_dropped(cfgdir, logging: str, problem: str) -> None:
+    # Read after the problems check, they were reported too late and the logs stayed on.
+    p = _write(cfgdir, BASE + f"logging: {logging}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(p)
+    assert err.value.problems == [f"{p}: {problem}"]
+
+
+def test_logging_switches_are_read() -> None:
+    cfg = load_config(CONFIG_DIR / "crosswind.yaml")
+    assert (cfg.tlog, cfg.decision_log) == (True, True)
+

@@ -241,3 +241,38 @@ def test_a_valid_config_does_reach_the_socket(tmp_path: Path, udp: socket.socket
         out, _ = proc.communicate(timeout=30)
     assert data[0] == 0xFD and data[2] & 0x01  # MAVLink 2, signed
     assert proc.returncode == 0, out
+
+
+# -- values that were read too late or not at all (audit h3) ----------------------------------
+
+
+LATE_CASES: list[tuple[str, str, str, list[str]]] = [
+    ("logging switches not booleans", "logging: {tlog: false, decisions: false}",
+     'logging: {tlog: "false", decisions: 0}',
+     ["logging.tlog: 'false': must be true or false",
+      "logging.decisions: 0: must be true or false"]),
+]
+
+
+@pytest.mark.parametrize("command", ["check-config", "run", "params export"])
+@pytest.mark.parametrize(("kind", "old", "new", "expected"), LATE_CASES,
+                         ids=[c[0] for c in LATE_CASES])
+def test_empty_or_mistyped_values_are_config_errors(
+        tmp_path: Path, udp: socket.socket, command: str, kind: str, old: str, new: str,
+        expected: list[str]) -> None:
+    config = tmp_path / "crosswind.yaml"
+    text = config_text(udp.getsockname()[1])
+    assert old in text
+    config.write_text(text.replace(old, new))
+    words = command.split()
+    proc = subprocess.run([sys.executable, "-m", "crosswind.service.cli", *words, "--config",
+                           str(config)], capture_output=True, text=True, timeout=60,
+                          cwd=tmp_path)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out
+    assert "Traceback" not in out
+    prefix = "crosswind params export: " if words[0] == "params" else "crosswind: "
+    assert Result(proc.returncode, out).problems(config) == [
+        f"{prefix}{config}: {e}" for e in expected]
+    assert received(udp) == b""
+    assert not (tmp_path / "state").exists()  # no logs opened, nothing written

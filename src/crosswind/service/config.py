@@ -251,6 +251,9 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
     if level not in ("debug", "info", "warning", "error"):
         r.fail("logging.level", level, "must be one of: debug, info, warning, error")
         level = "info"
+    # Read before the problems check below, or a bad value is never reported (and the log stays on).
+    tlog = r.boolean(lg, "logging.", "tlog", True)
+    decision_log = r.boolean(lg, "logging.", "decisions", True)
     alt_frame = data.get("altitude_frame", "relative")
     if alt_frame not in ("relative", "amsl"):
         r.fail("altitude_frame", alt_frame, "must be relative or amsl")
@@ -274,6 +277,6 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
         policies=pol,
         altitude_frame=str(alt_frame),
         log_level=str(level),
-        tlog=r.boolean(lg, "logging.", "tlog", True),
-        decision_log=r.boolean(lg, "logging.", "decisions", True),
+        tlog=tlog,
+        decision_log=decision_log,
     )
