@@ -332,6 +332,8 @@ def test_geometry_parameter_set_mid_landing_is_stored_and_used_by_the_next_patte
                    f.plane.statustexts())
         assert f.daemon.controller is not None
         assert f.daemon.controller.pattern.radius_m == pytest.approx(pattern_radius_m())
+        assert f.daemon.params is not None
+        await f.daemon.params.drain()  # the save runs off the event loop, after the reply
         stored = json.loads((tmp_path / "params.json").read_text())["values"]
         assert stored["CW_WIND_MAX"] == 5.0
         f.plane.set_mode(FBWA)

@@ -144,9 +144,10 @@ def test_geometry_set_during_the_approach_is_stored_but_deferred_to_the_next_pat
         await f.fly(1.0)
         assert f.daemon.values["CW_PAT_MODE"] == 0.0
         assert f.param_values("CW_PAT_MODE") == [0.0] and f.param_values("CW_WIN_LAT") == [3.0]
+        assert f.daemon.params is not None
+        await f.daemon.params.drain()  # the save runs off the event loop, after the reply
         on_disk = stored(tmp_path)
         assert (on_disk["CW_PAT_MODE"], on_disk["CW_WIN_LAT"]) == (0.0, 3.0)
-        assert f.daemon.params is not None
         assert set(f.daemon.params.deferred) == {"CW_PAT_MODE", "CW_WIN_LAT"}
         assert "CW_PAT_MODE set, effective at the next pattern" in f.plane.statustexts()
         assert f.daemon.controller is ctl  # same plan, same window

@@ -10,6 +10,7 @@ engagement machine, which hands the aircraft back in a defined state.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import logging
 import math
 import time
@@ -24,9 +25,15 @@ from crosswind.guidance.features import plan_summary
 from crosswind.guidance.landing.machine import LandingPhase
 from crosswind.guidance.wind import WindEstimate, WindTracker
 from crosswind.mavlink.commands import CommandResult
-from crosswind.mavlink.params import ApplyDecision, ApplyOutcome, ParamServer, ParamStore
-from crosswind.mavlink.session import LinkState, MavlinkSession, SessionConfig
-from crosswind.mavlink.transport import Transport, open_transport
+from crosswind.mavlink.params import (
+    ApplyDecision,
+    ApplyOutcome,
+    ParamServer,
+    ParamStore,
+    ParamStoreError,
+)
+from crosswind.mavlink.session import LinkState, MavlinkSession
+from crosswind.mavlink.transport import Transport
 from crosswind.service import param_schema as ps
 from crosswind.service.config import (
     ConfigError,
@@ -36,7 +43,8 @@ from crosswind.service.config import (
     HandBack,
     StartupPolicy,
 )
-from crosswind.service.decision_log import DecisionLog, log_path
+from crosswind.service.daemon_link import open_link
+from crosswind.service.decision_log import DecisionLog
 from crosswind.service.engagement import (
     Action,
     Engagement,
@@ -50,19 +58,21 @@ from crosswind.service.landing_mission import MissionLanding, landing_for
 from crosswind.service.landing_source import LoadedLanding
 from crosswind.service.sdnotify import SdNotifier
 from crosswind.service.setpoints import AltitudeFrame, SetpointEncoder
-from crosswind.service.signing import LinkSigning
 from crosswind.service.statustext import (
     SEVERITY_INFO,
     SEVERITY_WARNING,
     statustext_chunks,
     window_text,
 )
-from crosswind.service.telemetry import TelemetryAssembler, message_rates
-from crosswind.service.tlog import TlogTransport, TlogWriter
+from crosswind.service.telemetry import TelemetryAssembler
+from crosswind.service.tlog import TlogWriter
 
 log = logging.getLogger("crosswind.daemon")
 
 GUIDED, LOITER, RTL = 15, 12, 11
+#: pause between PARAM_VALUEs of a list: 47 x 37 bytes in 1.4 s is ~20 % of a 57600 baud
+#: radio that ArduPilot's own list shares (the devguide asks for 30-50 % of the link at most)
+PARAM_LIST_INTERVAL_S = 0.03
 HAND_BACK_MODE = {HandBack.LOITER: LOITER, HandBack.RTL: RTL}
 
 
@@ -117,6 +127,8 @@ class Daemon:
         self._stop = asyncio.Event()
         self._closed = False
         self._final_phase = FinalPhasePolicy.COMPANION
+        #: parameter-store problems and a stored CW_ENABLE 0, sent as STATUSTEXT on connecting
+        self._startup_warnings: list[str] = []
 
     # -- lifecycle ------------------------------------------------------------------------
 
@@ -155,33 +167,11 @@ class Daemon:
 
     async def _open(self) -> None:
         cfg = self.config
-        signing = LinkSigning.from_config(cfg)  # key problems: ConfigError, nothing sent yet
-        cfg.state_dir.mkdir(parents=True, exist_ok=True)
-        transport = self._transport or await open_transport(cfg.mavlink.connection)
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        if cfg.tlog:
-            self._tlog = TlogWriter(cfg.state_dir / "logs" / f"crosswind-{stamp}.tlog")
-            transport = TlogTransport(transport, self._tlog)
-        if cfg.decision_log:
-            self._decisions = DecisionLog(log_path(cfg.state_dir / "logs", stamp))
-        codec = None if signing is None else signing.make_codec(
-            cfg.mavlink.system_id or SessionConfig.provisional_system_id, cfg.mavlink.component_id)
-        session = MavlinkSession(
-            transport,
-            SessionConfig(
-                system_id=cfg.mavlink.system_id or None,
-                component_id=cfg.mavlink.component_id,
-                heartbeat_timeout=cfg.mavlink.heartbeat_timeout_s,
-                message_rates=message_rates(cfg.mavlink.telemetry_rate_hz),
-            ),
-            now=self._now,
-            codec=codec,
-        )
-        self.session = session
-        if signing is not None and codec is not None:
-            self._spawn(signing.run(codec), "signing")
-        if self._tlog is not None:
-            session.subscribe("*", self._tlog.on_message)
+        link = await open_link(cfg, self._transport, self._now)
+        self.session, self._tlog, self._decisions = link.session, link.tlog, link.decisions
+        session = link.session
+        if link.signing is not None and link.codec is not None:
+            self._spawn(link.signing.run(link.codec), "signing")
         # Telemetry is taken from the discovered autopilot only: another vehicle or a tracker
         # on the same radio link must never be steered on.
         for kind, handler in (
@@ -200,10 +190,23 @@ class Daemon:
         session.on_rebooted(self._on_rebooted)
         if self.mission is not None:
             self.mission.attach(self)
-        self.params = ParamServer(
-            session, self.specs, ParamStore(cfg.state_dir / "params.json"),
-            on_set=self._on_param_set,
-        )
+        try:
+            self.params = ParamServer(
+                session, self.specs, ParamStore(cfg.state_dir / "params.json"),
+                on_set=self._on_param_set, list_interval=PARAM_LIST_INTERVAL_S,
+            )
+        except ParamStoreError as exc:  # nothing sent yet: exit 2 like a bad config file
+            raise ConfigError([str(exc)]) from None
+        # A CW_ENABLE 0 set before a restart still holds: passive until it is set to 1.
+        enabled = self.values["CW_ENABLE"] >= 0.5
+        self.engagement = dataclasses.replace(self.engagement, enabled=enabled)
+        # for the ground station: without the state directory, which the log names
+        self._startup_warnings = [f"crosswind: {w.replace(f'{cfg.state_dir}/', '')}"
+                                  for w in self.params.load_warnings]
+        if not enabled:
+            self._startup_warnings.append("crosswind: CW_ENABLE is 0 (stored): it will not "
+                                          "engage until CW_ENABLE is set to 1")
+            log.warning("%s", self._startup_warnings[-1])
         await session.start()
 
     async def _shutdown(self, why: str) -> None:
@@ -300,6 +303,11 @@ class Daemon:
             self._fire(Trigger.LINK_LOST)
         elif new is LinkState.CONNECTED and old is LinkState.LOST:
             self._retry_hand_back("link back")
+        if new is LinkState.CONNECTED:
+            # the ground station learns what the log already says: defaults flown, passive
+            for text in self._startup_warnings:
+                self._statustext(text[:150], SEVERITY_WARNING)
+            self._startup_warnings = []
 
     def _retry_hand_back(self, why: str) -> None:
         """Apply again a hand-back the autopilot never answered (TIMEOUT), if it is still in
