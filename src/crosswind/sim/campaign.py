@@ -39,7 +39,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from crosswind.atomicfile import atomic_write_text
+from crosswind.atomicfile import atomic_write_text, output_dir_problem
 from crosswind.sim.scenario import (
     MODES,
     Scenario,
@@ -331,7 +331,11 @@ def read_results(path: pathlib.Path) -> list[dict[str, Any]]:
 
 
 def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[dict[str, Any]]:
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CampaignError(f"--out: {str(out_dir)!r}: cannot create it: "
+                            f"{exc.strerror or exc}") from None
     results, manifest = out_dir / RESULTS, out_dir / MANIFEST
     done = read_results(results)
     if done and not resume:
@@ -406,6 +410,9 @@ def run_campaign(spec: CampaignSpec, out_dir: str | pathlib.Path, *, workers: in
     if workers < 1:
         raise CampaignError(f"--workers: {workers}: must be >= 1")
     out = pathlib.Path(out_dir)
+    problem = output_dir_problem(out)  # before planning and flying, not at the first write
+    if problem is not None:
+        raise CampaignError(f"--out: {str(out)!r}: {problem}")
     check_plannable(spec)
     done = _prepare(out, spec, resume)
     have = {r["key"] for r in done}

@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     from crosswind.sim.scenario import ScenarioError
 
     try:
+        if args.doc:
+            _check_doc(pathlib.Path(args.doc))  # before the campaign, not after hours of it
         if args.crosswind is None:
             winds = (FIELD_CROSSWIND_MPS,) if args.field else parse_crosswinds("0:6:1")
         else:
@@ -112,6 +114,26 @@ def _command(args: argparse.Namespace, spec: CampaignSpec) -> str:
     parts += [f"--seed {spec.seed}", f"--workers {args.workers}", f"--out {args.out}",
               f"--doc {args.doc}"]
     return " ".join(parts)
+
+
+def _check_doc(doc: pathlib.Path) -> None:
+    """--doc must be a readable text file (or not exist yet) in a directory that can hold it
+    and figures/."""
+    from crosswind.atomicfile import output_dir_problem
+    from crosswind.sim.campaign import CampaignError
+
+    if doc.is_dir():
+        raise CampaignError(f"--doc: {str(doc)!r}: is a directory, not a markdown file")
+    if doc.exists():
+        try:
+            doc.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            why = exc.strerror if isinstance(exc, OSError) else f"not UTF-8 text ({exc.reason})"
+            raise CampaignError(f"--doc: {str(doc)!r}: cannot read: {why}") from None
+    for d in (doc.parent, doc.parent / "figures"):
+        problem = output_dir_problem(d)
+        if problem is not None:
+            raise CampaignError(f"--doc: {str(doc)!r}: {d}: {problem}")
 
 
 def _document(args: argparse.Namespace, spec: CampaignSpec, records: list[dict[str, Any]],

@@ -1,8 +1,9 @@
 """``crosswind demo``: the SITL plant and the daemon as processes on loopback; land, report, plot.
 
 Flies config/scenarios/demo_ll_3ms.yaml (the paper's Table 6 L-L landing in a 3 m/s crosswind)
-unless --scenario says otherwise. Exit 0 when the flight ran, 2 on a bad scenario or option, 1
-when the demo itself failed (a process did not start or died; see the logs in --out).
+unless --scenario says otherwise. Exit 0 when the flight ran, 2 on a bad scenario or option (an
+--out that cannot be a directory included), 1 when the demo itself failed (a process did not
+start or died; see the logs in --out) or its report or plots could not be written.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crosswind.atomicfile import atomic_write_text
+    from crosswind.atomicfile import atomic_write_text, output_dir_problem
     from crosswind.sim.demo import DemoError, run_demo
     from crosswind.sim.plots import write_plots
     from crosswind.sim.report import build_report, format_text, to_json
@@ -49,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"crosswind demo: {exc}", file=sys.stderr)
         return 2
     out = pathlib.Path(args.out)
+    problem = output_dir_problem(out)  # before two processes and a flight, not after
+    if problem is not None:
+        print(f"crosswind demo: --out: {args.out!r}: {problem}", file=sys.stderr)
+        return 2
     info = sys.stderr if args.json else sys.stdout
     print(f"crosswind demo: {scenario.name}, mode {scenario.mode.value}, wind "
           f"{scenario.wind.speed_mps:g} m/s from {scenario.wind.direction_from_deg:g} deg, "

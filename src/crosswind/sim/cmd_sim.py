@@ -1,12 +1,15 @@
 """``crosswind sim SCENARIO.yaml``: one closed-loop flight in process, then the landing report.
 
 Exit status 0 when the flight ran (a go-around or a crash is a result, not an error), 2 when
-the scenario file is unusable (the message names the file, the field, the value and why).
+the scenario file or an option is unusable (the message names the file or option, the field,
+the value and why; a --plot directory that cannot be written is found before flying), 1 when
+writing a plot failed.
 """
 
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 
 from crosswind.sim.scenario import MODES, ScenarioError, load_scenario
@@ -24,6 +27,13 @@ def run(args: argparse.Namespace) -> int:
     from crosswind.sim.report import build_report, format_text, to_json
     from crosswind.sim.runner import run_scenario
 
+    if args.plot:
+        from crosswind.atomicfile import output_dir_problem
+
+        problem = output_dir_problem(pathlib.Path(args.plot))  # before flying, not after
+        if problem is not None:
+            print(f"crosswind sim: --plot: {args.plot!r}: {problem}", file=sys.stderr)
+            return 2
     try:
         scenario = load_scenario(args.scenario).with_overrides(mode=args.mode, seed=args.seed)
         flight = run_scenario(scenario)
@@ -35,7 +45,12 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from crosswind.sim.plots import write_plots
 
-        paths = write_plots(flight, args.plot)
+        try:
+            paths = write_plots(flight, args.plot)
+        except OSError as exc:
+            print(f"crosswind sim: cannot write {exc.filename}: {exc.strerror or exc}",
+                  file=sys.stderr)
+            return 1
         print("plots: " + " ".join(str(p) for p in paths), file=sys.stderr if args.json
               else sys.stdout)
     return 0

@@ -276,7 +276,11 @@ def _run(scenario: Scenario, speedup: float, out_dir: pathlib.Path | None,
     with tempfile.TemporaryDirectory(prefix="crosswind-demo-") as tmp:
         setup = prepare(scenario, pathlib.Path(tmp))
         logs_dir = out if out is not None else setup.root
-        logs_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            logs_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise DemoError(f"cannot create {logs_dir} for the logs: "
+                            f"{exc.strerror or exc}") from None
         logs = {"daemon": logs_dir / "daemon.log", "sitl": logs_dir / "sitl.log"}
         procs = Processes()
         streams = DemoStreams()

@@ -1,0 +1,98 @@
+"""Bad command-line input gets one clear line naming the option (or file and field) and the
+value, exit status 2 and no traceback, before anything long runs (a flight, a campaign, the
+demo's processes) and before anything is written."""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any
+
+import pytest
+
+from crosswind.service.cli import main
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+DEMO = ROOT / "config" / "scenarios" / "demo_ll_3ms.yaml"
+CAMPAIGN = ["campaign", "--runs", "1", "--modes", "straight", "--crosswind", "0",
+            "--duration", "10", "--quiet"]
+
+
+def _must_not_run(*_args: Any, **_kwargs: Any) -> Any:
+    raise AssertionError("ran although the command line was bad")
+
+
+@pytest.fixture
+def afile(tmp_path: pathlib.Path) -> pathlib.Path:
+    path = tmp_path / "afile"
+    path.write_text("hello\n")
+    return path
+
+
+def _err(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return err
+
+
+# --- output directories that are files ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("sub", ["", "sub"])
+def test_campaign_out_that_is_a_file_is_refused_before_flying(
+        afile: pathlib.Path, sub: str, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import crosswind.sim.campaign as campaign
+
+    monkeypatch.setattr(campaign, "check_plannable", _must_not_run)
+    out = afile / sub if sub else afile
+    assert main([*CAMPAIGN, "--out", str(out)]) == 2
+    err = _err(capsys)
+    assert f"--out: {str(out)!r}: " in err
+    assert ("exists and is not a directory" if not sub
+            else f"cannot be created: {afile} is not a directory") in err
+    assert afile.read_text() == "hello\n"
+
+
+@pytest.mark.parametrize("where", ["dir", "in-a-file"])
+def test_campaign_doc_that_cannot_be_written_is_refused_before_flying(
+        tmp_path: pathlib.Path, afile: pathlib.Path, where: str,
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import crosswind.sim.campaign as campaign
+
+    monkeypatch.setattr(campaign, "check_plannable", _must_not_run)
+    doc = tmp_path if where == "dir" else afile / "campaigns.md"
+    assert main([*CAMPAIGN, "--out", str(tmp_path / "c"), "--doc", str(doc)]) == 2
+    err = _err(capsys)
+    assert f"--doc: {str(doc)!r}: " in err
+    assert not (tmp_path / "c").exists()
+
+
+def test_campaign_doc_that_is_not_text_is_refused(
+        tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]) -> None:
+    doc = tmp_path / "campaigns.md"
+    doc.write_bytes(b"\xff\xfe binary")
+    assert main([*CAMPAIGN, "--out", str(tmp_path / "c"), "--doc", str(doc)]) == 2
+    assert "cannot read: not UTF-8 text" in _err(capsys)
+    assert doc.read_bytes() == b"\xff\xfe binary"
+
+
+def test_demo_out_that_is_a_file_is_refused_before_starting(
+        afile: pathlib.Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import crosswind.sim.demo as demo
+
+    monkeypatch.setattr(demo, "run_demo", _must_not_run)
+    assert main(["demo", "--out", str(afile)]) == 2
+    assert f"crosswind demo: --out: {str(afile)!r}: exists and is not a directory" in _err(capsys)
+
+
+def test_sim_plot_that_is_a_file_is_refused_before_flying(
+        afile: pathlib.Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import crosswind.sim.runner as runner
+
+    monkeypatch.setattr(runner, "run_scenario", _must_not_run)
+    assert main(["sim", str(DEMO), "--plot", str(afile)]) == 2
+    assert f"crosswind sim: --plot: {str(afile)!r}: exists and is not a directory" in _err(capsys)
+    assert main(["sim", str(DEMO), "--plot", str(afile / "sub")]) == 2
+    assert "cannot be created" in _err(capsys)
