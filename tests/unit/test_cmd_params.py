@@ -257,3 +257,31 @@ def test_doc_with_an_unreadable_configuration_is_reported(
     rc, out, err = _run(capsys, "doc", "--config", str(missing))
     assert (rc, out) == (2, "")
     assert err.startswith(f"crosswind params doc: {missing}: cannot read")
+
+
+def test_import_names_every_bad_integer_column_and_fractional_switches(
+        cfg: pathlib.Path, tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.params"
+    bad.write_text("1\t191\tCW_BALK_ROLL\t5\tnotatype\n"
+                   "abc\t191\tCW_WIN_LAT\t7\t9\n"
+                   "1\t191\tCW_PAT_MODE\t2.5\t9\n"
+                   "1\t191\tCW_BANK_MAX\t1e39\t9\n")
+    rc, out, err = _run(capsys, "import", "--config", str(cfg), str(bad))
+    assert (rc, out) == (2, "")  # reported, no traceback
+    prefix = f"crosswind params import: {bad}:"
+    assert err.splitlines() == [
+        f"{prefix}1: CW_BALK_ROLL: type 'notatype' is not an integer",
+        f"{prefix}2: CW_WIN_LAT: vehicle id 'abc' is not an integer",
+        f"{prefix}3: CW_PAT_MODE=2.5: must be a whole number in [0, 3]",
+        f"{prefix}4: CW_BANK_MAX=1e39: outside the allowed range [5, 45] deg",
+    ]
+    assert not _store(cfg).path.exists()
+
+
+@pytest.mark.parametrize("sysid", ["-5", "0", "999", "x"])
+def test_export_refuses_a_system_id_no_vehicle_can_have(
+        cfg: pathlib.Path, capsys: pytest.CaptureFixture[str], sysid: str) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["params", "export", "--config", str(cfg), "--format", "qgc", "--sysid", sysid])
+    assert exit_info.value.code == 2
+    assert "--sysid" in capsys.readouterr().err

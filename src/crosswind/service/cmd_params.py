@@ -155,15 +155,27 @@ def _rows(text: str, source: str, fmt: str, component_id: int,
                              f"tab-separated fields (sysid compid name value type), got "
                              f"{len(parts)}"))
             continue
-        compid = parts[1]
-        if not compid.isdigit():
-            problems.append((number, f"{source}:{number}: {parts[2]}: component id {compid!r} "
-                             "is not an integer"))
+        # the same integer columns parse_qgc_params reads, each reported by name
+        bad = [(what, text) for what, text in (("vehicle id", parts[0]),
+                                              ("component id", parts[1]), ("type", parts[4]))
+               if not _is_int(text)]
+        if bad:
+            problems += [(number, f"{source}:{number}: {parts[2]}: {what} {text!r} is not an "
+                          "integer") for what, text in bad]
             continue
+        compid = parts[1]
         if int(compid) != component_id:
             continue  # another component's row (a whole-vehicle QGC file): not ours
         rows.append(Row(number, parts[2], parts[3]))
     return rows
+
+
+def _is_int(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
 
 
 def check_file(text: str, source: str, specs: Sequence[ParamSpec],
@@ -197,10 +209,10 @@ def check_file(text: str, source: str, specs: Sequence[ParamSpec],
             problems.append((row.line, f"{where}: not a finite number (NaN and infinity are "
                              "refused)"))
             continue
-        if spec.check(float32(value)) is not None:
+        if spec.check(value) is not None:  # as a double: float32 of 1e39 would raise
             unit = f" {spec.unit}" if spec.unit else ""
-            problems.append((row.line, f"{where}: outside the allowed range "
-                             f"[{spec.min:g}, {spec.max:g}]{unit}"))
+            rule = "must be a whole number in" if spec.integer else "outside the allowed range"
+            problems.append((row.line, f"{where}: {rule} [{spec.min:g}, {spec.max:g}]{unit}"))
             continue
         values[row.name] = float32(value)
     if not rows and not problems:
@@ -306,6 +318,16 @@ def _run_doc(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _vehicle_id(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 255:
+        raise argparse.ArgumentTypeError(f"{text!r}: a MAVLink system id is 1..255")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
     exp = sub.add_parser("export", help="print or write the current values")
@@ -315,7 +337,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--state-dir", help="override state_dir (where params.json lives)")
     exp.add_argument("--format", choices=("mp", "qgc"), default="mp",
                      help="mp: Mission Planner .param (default); qgc: QGroundControl .params")
-    exp.add_argument("--sysid", type=int, default=None,
+    exp.add_argument("--sysid", type=_vehicle_id, default=None,
                      help="system id written in a qgc file (default: mavlink.system_id or 1)")
     exp.add_argument("-o", "--output", help="file to write (default: stdout)")
     imp.add_argument("file", help="a Mission Planner .param or QGroundControl .params file")
