@@ -110,3 +110,25 @@ def test_logging_switches_are_read() -> None:
     cfg = load_config(CONFIG_DIR / "crosswind.yaml")
     assert (cfg.tlog, cfg.decision_log) == (True, True)
 
+
+@pytest.mark.parametrize(("landing", "problem"), [
+    ("{pattern: ~, aircraft: aircraft.yaml}",
+     "landing.pattern: None: is required (a landing pattern YAML file)"),
+    ("{pattern: landing/paper_table6.yaml, aircraft: ~}",
+     "landing.aircraft: None: is required (an aircraft limits YAML file)"),
+    ("{pattern: landing/paper_table6.yaml, aircraft: aircraft.yaml, source: wpl, waypoints: ~}",
+     "landing.waypoints: None: needed with source wpl"),
+])
+def test_an_empty_required_file_is_reported_as_missing(cfgdir, landing: str,
+                                                       problem: str) -> None:
+    p = _write(cfgdir, f"landing: {landing}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(p)
+    assert err.value.problems == [f"{p}: {problem}"]
+
+
+def test_a_bad_required_file_is_reported_once(cfgdir) -> None:
+    p = _write(cfgdir, "landing: {pattern: 5, aircraft: aircraft.yaml}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(p)
+    assert err.value.problems == [f"{p}: landing.pattern: 5: must be a file path"]

@@ -251,6 +251,13 @@ LATE_CASES: list[tuple[str, str, str, list[str]]] = [
      'logging: {tlog: "false", decisions: 0}',
      ["logging.tlog: 'false': must be true or false",
       "logging.decisions: 0: must be true or false"]),
+    ("empty landing.pattern", f"  pattern: {PATTERN}", "  pattern:",
+     ["landing.pattern: None: is required (a landing pattern YAML file)"]),
+    ("null landing.aircraft", f"  aircraft: {AIRCRAFT}", "  aircraft: ~",
+     ["landing.aircraft: None: is required (an aircraft limits YAML file)"]),
+    ("empty landing.waypoints with source wpl", f"  aircraft: {AIRCRAFT}",
+     f"  aircraft: {AIRCRAFT}\n  source: wpl\n  waypoints:",
+     ["landing.waypoints: None: needed with source wpl"]),
 ]
 
 

@@ -233,15 +233,16 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
     )
 
     ld = r.section(data, "landing", {"pattern", "aircraft", "source", "waypoints"})
+    # An empty value (`pattern:`) is as missing as an absent key: r.file returns None for both.
     landing_file = r.file(ld, "landing.", "pattern", None)
-    if "pattern" not in ld:
+    if ld.get("pattern") is None:
         r.fail("landing.pattern", None, "is required (a landing pattern YAML file)")
     aircraft_file = r.file(ld, "landing.", "aircraft", None)
-    if "aircraft" not in ld:
+    if ld.get("aircraft") is None:
         r.fail("landing.aircraft", None, "is required (an aircraft limits YAML file)")
     landing_source = r.enum(ld, "landing.", "source", LandingSource.FILE)
     waypoints_file = r.file(ld, "landing.", "waypoints", None)
-    if landing_source is LandingSource.WPL and "waypoints" not in ld:
+    if landing_source is LandingSource.WPL and ld.get("waypoints") is None:
         r.fail("landing.waypoints", None, "needed with source wpl")
     if landing_source is not LandingSource.WPL and "waypoints" in ld:
         r.fail("landing.waypoints", ld["waypoints"], "used only with source wpl")
