@@ -96,3 +96,23 @@ def test_sim_plot_that_is_a_file_is_refused_before_flying(
     assert f"crosswind sim: --plot: {str(afile)!r}: exists and is not a directory" in _err(capsys)
     assert main(["sim", str(DEMO), "--plot", str(afile / "sub")]) == 2
     assert "cannot be created" in _err(capsys)
+
+
+# --- campaign options and files ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("content", "why"), [
+    ("{bad", "not valid JSON (line 1, column 2"),
+    ("[1, 2]", "must hold a JSON object"),
+    ("", "not valid JSON (line 1, column 1"),
+])
+def test_a_corrupt_campaign_json_on_resume_is_named(
+        tmp_path: pathlib.Path, content: str, why: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "c"
+    out.mkdir()
+    (out / "campaign.json").write_text(content)
+    assert main([*CAMPAIGN, "--out", str(out), "--resume"]) == 2
+    err = _err(capsys)
+    assert f"--resume: {out / 'campaign.json'}: {why}" in err
+    assert (out / "campaign.json").read_text() == content  # not overwritten

@@ -330,6 +330,23 @@ def read_results(path: pathlib.Path) -> list[dict[str, Any]]:
     return out
 
 
+def read_manifest(path: pathlib.Path) -> dict[str, Any]:
+    """A campaign.json's settings; CampaignError naming the file when it cannot be used."""
+    fix = "fix it, or remove it to resume with the settings given now"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
+        raise CampaignError(f"--resume: {path}: cannot read: {why}") from None
+    except json.JSONDecodeError as exc:
+        raise CampaignError(f"--resume: {path}: not valid JSON (line {exc.lineno}, column "
+                            f"{exc.colno}: {exc.msg}): {fix}") from None
+    if not isinstance(data, dict):
+        raise CampaignError(f"--resume: {path}: must hold a JSON object of the campaign's "
+                            f"settings, not {type(data).__name__}: {fix}")
+    return data
+
+
 def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[dict[str, Any]]:
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -342,7 +359,7 @@ def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[di
         raise CampaignError(f"--out: {out_dir}: holds {len(done)} runs already: pass --resume "
                             "to continue it, or choose another directory")
     if resume and manifest.exists():
-        old = json.loads(manifest.read_text())
+        old = read_manifest(manifest)
         new = spec.manifest()
         # --set and --plant are left out of a manifest without them, so a campaign that had
         # them must not be resumed without them either.
