@@ -30,16 +30,16 @@ import json
 import math
 import multiprocessing
 import pathlib
-import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
 from crosswind.atomicfile import atomic_write_text, output_dir_problem
+from crosswind.sim.campaign_progress import ProgressBar
 from crosswind.sim.scenario import (
     MODES,
     Scenario,
@@ -380,43 +380,6 @@ def _prepare(out_dir: pathlib.Path, spec: CampaignSpec, resume: bool) -> list[di
         raise CampaignError(f"--out: cannot write {exc.filename}: {exc.strerror or exc}"
                             ) from None
     return done
-
-
-class ProgressBar:
-    """runs done / total, rate and ETA on a stream; redrawn in place on a terminal, a line
-    every ``every_s`` otherwise (logs)."""
-
-    def __init__(self, total: int, done: int, stream: IO[str] | None = None,
-                 clock: Callable[[], float] = time.monotonic, every_s: float = 10.0) -> None:
-        self.total, self.done, self.start_done = total, done, done
-        self.stream = sys.stderr if stream is None else stream
-        self.clock = clock
-        self.t0 = clock()
-        self.every_s = every_s
-        self.last = -math.inf
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def line(self) -> str:
-        elapsed = self.clock() - self.t0
-        new = self.done - self.start_done
-        rate = new / elapsed if elapsed > 0 else 0.0
-        left = self.total - self.done
-        eta = "-" if rate <= 0 else time.strftime("%H:%M:%S", time.gmtime(left / rate))
-        width = 30
-        fill = int(width * self.done / self.total) if self.total else width
-        return (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} runs, "
-                f"{rate * 60.0:.1f} runs/min, ETA {eta}")
-
-    def update(self, done: int) -> None:
-        self.done = done
-        now = self.clock()
-        final = done >= self.total
-        if self.tty:
-            self.stream.write("\r" + self.line() + ("\n" if final else ""))
-        elif final or now - self.last >= self.every_s:
-            self.stream.write(self.line() + "\n")
-            self.last = now
-        self.stream.flush()
 
 
 def run_campaign(spec: CampaignSpec, out_dir: str | pathlib.Path, *, workers: int = 1,
