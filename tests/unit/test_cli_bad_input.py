@@ -116,3 +116,32 @@ def test_a_corrupt_campaign_json_on_resume_is_named(
     err = _err(capsys)
     assert f"--resume: {out / 'campaign.json'}: {why}" in err
     assert (out / "campaign.json").read_text() == content  # not overwritten
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    ("0:1e9:1e-9", "--crosswind: '0:1e9:1e-9': 1e+18 speeds: at most 1000; use a larger step"),
+    ("0:inf:1", "--crosswind: '0:inf:1': every number must be finite"),
+    ("0:1000:1", "--crosswind: '0:1000:1': 1001 speeds: at most 1000"),
+    (",".join(["1"] * 1001), "--crosswind: 1001 speeds: at most 1000"),
+])
+def test_a_crosswind_range_too_long_is_refused_at_once(
+        tmp_path: pathlib.Path, spec: str, message: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # Before the fix 0:1e9:1e-9 built a list of 1e18 speeds: a hang eating memory.
+    assert main([*CAMPAIGN[:5], "--crosswind", spec, "--out", str(tmp_path / "c")]) == 2
+    assert message in _err(capsys)
+    assert not (tmp_path / "c").exists()
+
+
+def test_the_longest_crosswind_range_allowed_is_built() -> None:
+    from crosswind.sim.campaign_options import MAX_CROSSWINDS, parse_crosswinds
+
+    assert len(parse_crosswinds(f"0:{MAX_CROSSWINDS - 1}:1")) == MAX_CROSSWINDS
+    assert parse_crosswinds("0:1:0.1")[-1] == 1.0  # the stop, despite rounding
+
+
+def test_set_cw_pat_mode_is_refused_pointing_to_modes(
+        tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([*CAMPAIGN, "--set", "CW_PAT_MODE=1", "--out", str(tmp_path / "c")]) == 2
+    assert ("--set: 'CW_PAT_MODE=1': the pattern mode is set by --modes" in _err(capsys))
+    assert not (tmp_path / "c").exists()

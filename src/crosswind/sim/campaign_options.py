@@ -9,10 +9,15 @@ from collections.abc import Sequence
 from crosswind.sim.campaign import CampaignError, PlantValue, nest_plant
 from crosswind.sim.scenario import ScenarioError, check_plant_overrides
 
+MAX_CROSSWINDS = 1000
+"""More crosswind steps than any campaign flies (each is ``runs`` x modes landings): a larger
+range is a typo in start:stop:step, refused before its list is built."""
+
 
 def parse_parameters(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
     """``--set NAME=VALUE`` options, e.g. CW_BALK_ROLL=4 (names and ranges are checked when
-    the first run builds its scenario, against the parameter table)."""
+    the first run builds its scenario, against the parameter table). CW_PAT_MODE is refused:
+    the campaign flies each of --modes in turn, which would silently override it."""
     out: dict[str, float] = {}
     for item in items:
         name, sep, text = item.partition("=")
@@ -23,6 +28,9 @@ def parse_parameters(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
             value = math.nan
         if not sep or not name or not math.isfinite(value):
             raise CampaignError(f"--set: {item!r}: must be NAME=NUMBER, e.g. CW_BALK_ROLL=4")
+        if name == "CW_PAT_MODE":  # one source for the mode, as in a scenario file
+            raise CampaignError(f"--set: {item!r}: the pattern mode is set by --modes (each "
+                                "mode is flown in turn), not by --set")
         out[name] = value
     return tuple(sorted(out.items()))
 
@@ -70,7 +78,11 @@ def parse_crosswinds(text: str) -> tuple[float, ...]:
         parts = [float(p) for p in text.replace(":", ",").split(",")]
     except ValueError:
         raise bad from None
+    if not all(math.isfinite(p) for p in parts):
+        raise CampaignError(f"--crosswind: {text!r}: every number must be finite")
     if ":" not in text:
+        if len(parts) > MAX_CROSSWINDS:
+            raise CampaignError(f"--crosswind: {len(parts)} speeds: at most {MAX_CROSSWINDS}")
         return tuple(parts)
     if len(parts) != 3:
         raise bad
@@ -78,8 +90,13 @@ def parse_crosswinds(text: str) -> tuple[float, ...]:
     if not step > 0 or hi < lo:
         raise CampaignError(f"--crosswind: {text!r}: start:stop:step needs step > 0 and "
                             "stop >= start")
-    n = math.floor((hi - lo) / step + 1e-9) + 1
+    steps = (hi - lo) / step + 1e-9  # counted before the list is built: 0:1e9:1e-9 is 1e18
+    if not steps < MAX_CROSSWINDS:
+        count = f"{math.floor(steps) + 1}" if steps < 1e6 else f"{steps + 1:.3g}"
+        raise CampaignError(f"--crosswind: {text!r}: {count} speeds: at most "
+                            f"{MAX_CROSSWINDS}; use a larger step")
+    n = math.floor(steps) + 1
     return tuple(round(lo + k * step, 6) for k in range(n))
 
 
-__all__ = ["parse_crosswinds", "parse_parameters", "parse_plant"]
+__all__ = ["MAX_CROSSWINDS", "parse_crosswinds", "parse_parameters", "parse_plant"]
