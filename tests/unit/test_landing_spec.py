@@ -14,8 +14,11 @@ from crosswind.guidance.landing.pattern import PatternMode, build_pattern
 from crosswind.guidance.landing.spec import (
     PAPER_OFFSETS,
     AircraftLimits,
+    FlareSpec,
     SpecError,
+    WindowLimits,
     limits_from_mapping,
+    options_from_mapping,
     runway_to_ned,
     spec_from_mapping,
     spec_from_runway,
@@ -121,6 +124,14 @@ def test_max_attempts_must_be_a_positive_integer(raw: dict[str, Any]) -> None:
     raw["max_attempts"] = 0
     with pytest.raises(SpecError, match=r"max_attempts: must be an integer >= 1, got 0"):
         spec_from_mapping(raw)
+
+
+def test_options_default_when_absent_and_refuse_a_section_that_is_not_a_mapping() -> None:
+    assert options_from_mapping({}) == (WindowLimits(), FlareSpec(), 3)
+    assert options_from_mapping({"flare": {"gain": 0.4}})[1] == FlareSpec(gain=0.4)
+    for key, value in (("window", [1, 2]), ("window", "lateral_m"), ("flare", 5)):
+        with pytest.raises(SpecError, match=rf"^{key}: must be a mapping, got "):
+            options_from_mapping({key: value})
 
 
 def test_aircraft_yaml_limits_in_radians() -> None:

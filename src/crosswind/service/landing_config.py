@@ -22,10 +22,9 @@ import yaml
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.spec import (
     AircraftLimits,
-    FlareSpec,
     LandingSpec,
-    WindowLimits,
     limits_from_mapping,
+    options_from_mapping,
     spec_from_mapping,
     spec_from_runway,
 )
@@ -71,26 +70,30 @@ def _origin(data: Mapping[str, Any]) -> LocalFrame:
 
 
 def _geodetic_to_local(data: Mapping[str, Any]) -> dict[str, Any]:
-    """The same file with lat/lon converted to north/east metres about the origin."""
+    """The same file with lat/lon converted to north/east metres about the origin. Sections
+    of the wrong shape are passed on unchanged for spec_from_mapping to report."""
     frame = _origin(data)
     out = dict(data)
-    rw = dict(data.get("runway") or {})
-    if "threshold_lat_deg" in rw:
+    rw = data.get("runway")
+    if isinstance(rw, Mapping) and "threshold_lat_deg" in rw:
+        rw = dict(rw)
         n, e, _ = frame.to_ned(_num(rw, "runway.threshold_lat_deg"),
                                _num(rw, "runway.threshold_lon_deg"), frame.alt_m)
         rw["threshold_north_m"], rw["threshold_east_m"] = n, e
-    out["runway"] = rw
-    wps: dict[str, Any] = {}
-    for name, w in dict(data.get("waypoints") or {}).items():
-        if not isinstance(w, Mapping):
-            raise GuidanceError(f"waypoints.{name}: must be a mapping, got {w!r}")
-        w = dict(w)
-        if "lat_deg" in w or "lon_deg" in w:
-            n, e, _ = frame.to_ned(_num(w, f"waypoints.{name}.lat_deg"),
-                                   _num(w, f"waypoints.{name}.lon_deg"), frame.alt_m)
-            w["north_m"], w["east_m"] = n, e
-        wps[name] = w
-    out["waypoints"] = wps
+        out["runway"] = rw
+    wsec = data.get("waypoints")
+    if isinstance(wsec, Mapping):
+        wps: dict[str, Any] = {}
+        for name, w in wsec.items():
+            if not isinstance(w, Mapping):
+                raise GuidanceError(f"waypoints.{name}: must be a mapping, got {w!r}")
+            w = dict(w)
+            if "lat_deg" in w or "lon_deg" in w:
+                n, e, _ = frame.to_ned(_num(w, f"waypoints.{name}.lat_deg"),
+                                       _num(w, f"waypoints.{name}.lon_deg"), frame.alt_m)
+                w["north_m"], w["east_m"] = n, e
+            wps[name] = w
+        out["waypoints"] = wps
     out["frame"] = "local"
     return out
 
@@ -108,36 +111,13 @@ def _from_runway(data: Mapping[str, Any]) -> LandingSpec:
     side = data.get("side", "right")
     if side not in ("right", "left"):
         raise GuidanceError(f"side: must be 'right' or 'left', got {side!r}")
-    base = _extras(data)
+    window, flare, attempts = options_from_mapping(data)
     return spec_from_runway(
         (n, e), math.radians(_num(rw, "runway.heading_deg")),
         length_m=_num(rw, "runway.length_m"), width_m=_num(rw, "runway.width_m"),
         runway_alt_amsl_m=_num(rw, "runway.alt_amsl_m"), side=1 if side == "right" else -1,
-        name=str(data.get("name", "runway-pattern")), window=base[0], flare=base[1],
-        max_attempts=base[2],
-    )
-
-
-def _extras(data: Mapping[str, Any]) -> tuple[WindowLimits, FlareSpec, int]:
-    """window, flare and max_attempts of a file (defaults where absent)."""
-    win = data.get("window") or {}
-    fl = data.get("flare") or {}
-    d_w, d_f = WindowLimits(), FlareSpec()
-    attempts = data.get("max_attempts", 3)
-    if isinstance(attempts, bool) or not isinstance(attempts, int):
-        raise GuidanceError(f"max_attempts: must be an integer >= 1, got {attempts!r}")
-    return (
-        WindowLimits(
-            _num(win, "window.lateral_m") if "lateral_m" in win else d_w.lateral_m,
-            _num(win, "window.height_m") if "height_m" in win else d_w.height_m,
-            _num(win, "window.airspeed_mps") if "airspeed_mps" in win else d_w.airspeed_mps,
-        ),
-        FlareSpec(
-            _num(fl, "flare.gain") if "gain" in fl else d_f.gain,
-            _num(fl, "flare.touchdown_airspeed_mps") if "touchdown_airspeed_mps" in fl
-            else d_f.touchdown_airspeed_mps,
-        ),
-        attempts,
+        name=str(data.get("name", "runway-pattern")), window=window, flare=flare,
+        max_attempts=attempts,
     )
 
 

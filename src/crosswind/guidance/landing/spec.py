@@ -353,24 +353,27 @@ def spec_from_mapping(data: Mapping[str, object]) -> LandingSpec:
         alt = _num(w, p, "alt_amsl_m")
         waypoints.append(Waypoint(name, (_num(w, p, "north_m"), _num(w, p, "east_m"),
                                          -(alt - runway_alt)), _num(w, p, "airspeed_mps")))
+    window, flare, attempts = options_from_mapping(data)
+    return LandingSpec(name=str(data.get("name", "landing")), waypoints=tuple(waypoints),
+                       runway=runway, runway_alt_amsl_m=runway_alt, window=window, flare=flare,
+                       max_attempts=attempts)
+
+
+def options_from_mapping(data: Mapping[str, object]) -> tuple[WindowLimits, FlareSpec, int]:
+    """``window``, ``flare`` and ``max_attempts`` of a landing file of any frame (the
+    dataclass defaults where absent); a section that is not a mapping is an error."""
     win = _section(data, "window", required=False)
     fl = _section(data, "flare", required=False)
     attempts = data.get("max_attempts", 3)
     if isinstance(attempts, bool) or not isinstance(attempts, int):
         raise SpecError(f"max_attempts: must be an integer >= 1, got {attempts!r}")
-    spec_name = data.get("name", "landing")
-    return LandingSpec(
-        name=str(spec_name),
-        waypoints=tuple(waypoints),
-        runway=runway,
-        runway_alt_amsl_m=runway_alt,
-        window=WindowLimits(_num(win, "window.", "lateral_m", 6.0),
-                            _num(win, "window.", "height_m", 4.0),
-                            _num(win, "window.", "airspeed_mps", 3.0)),
-        flare=FlareSpec(_num(fl, "flare.", "gain", 0.5),
-                        _num(fl, "flare.", "touchdown_airspeed_mps", 7.0)),
-        max_attempts=attempts,
-    )
+    w, f = WindowLimits(), FlareSpec()
+    return (WindowLimits(_num(win, "window.", "lateral_m", w.lateral_m),
+                         _num(win, "window.", "height_m", w.height_m),
+                         _num(win, "window.", "airspeed_mps", w.airspeed_mps)),
+            FlareSpec(_num(fl, "flare.", "gain", f.gain),
+                      _num(fl, "flare.", "touchdown_airspeed_mps", f.touchdown_airspeed_mps)),
+            attempts)
 
 
 def limits_from_mapping(data: Mapping[str, object]) -> AircraftLimits:
