@@ -114,14 +114,15 @@ def atomic_savefig(fig: Any, path: Path, **savefig_kwargs: Any) -> Path:
     return target
 
 
-def output_dir_problem(path: Path) -> str | None:
+def output_dir_problem(path: Path, *, writable: bool = True) -> str | None:
     """Why ``path`` cannot be (made) a directory to write into, or None if it can: checked
-    before a long job, so that it does not fail at the end."""
+    before a long job, so that it does not fail at the end. ``writable`` False: only whether
+    it is or can be a directory (for a check run as another user than the one who writes)."""
     path = Path(path)
     if path.exists():
         if not path.is_dir():
             return "exists and is not a directory"
-        if not os.access(path, os.W_OK | os.X_OK):
+        if writable and not os.access(path, os.W_OK | os.X_OK):
             return "directory is not writable"
         return None
     parent = path.parent
@@ -129,7 +130,7 @@ def output_dir_problem(path: Path) -> str | None:
         parent = parent.parent
     if not parent.is_dir():
         return f"cannot be created: {parent} is not a directory"
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if writable and not os.access(parent, os.W_OK | os.X_OK):
         return f"cannot be created: {parent} is not writable"
     return None
 

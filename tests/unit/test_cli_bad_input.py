@@ -145,3 +145,69 @@ def test_set_cw_pat_mode_is_refused_pointing_to_modes(
     assert main([*CAMPAIGN, "--set", "CW_PAT_MODE=1", "--out", str(tmp_path / "c")]) == 2
     assert ("--set: 'CW_PAT_MODE=1': the pattern mode is set by --modes" in _err(capsys))
     assert not (tmp_path / "c").exists()
+
+
+# --- check-config and run: command-line overrides -------------------------------------------------
+
+
+@pytest.fixture
+def daemon_config(tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch) -> pathlib.Path:
+    import crosswind.service.daemon as daemon
+
+    monkeypatch.setattr(daemon, "Daemon", _must_not_run)  # a bad override never starts it
+    config = tmp_path / "crosswind.yaml"
+    config.write_text("\n".join([
+        "mavlink:", "  connection: udpout:127.0.0.1:9",
+        "landing:", f"  pattern: {ROOT / 'config' / 'landing' / 'paper_table6.yaml'}",
+        f"  aircraft: {ROOT / 'config' / 'aircraft.yaml'}",
+        "state_dir: state", "logging: {tlog: false, decisions: false}", ""]))
+    return config
+
+
+@pytest.mark.parametrize("command", ["check-config", "run"])
+@pytest.mark.parametrize(("value", "why"), [
+    ("bogus", "missing ':' after the link kind; expected one of udpin:HOST:PORT"),
+    ("udpout:127.0.0.1:99999", "port 99999 is outside"),
+    ("", "missing ':' after the link kind"),
+])
+def test_a_bad_connection_override_is_a_config_error(
+        daemon_config: pathlib.Path, command: str, value: str, why: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # Before: check-config said OK, then run died with a ConnectionStringError traceback.
+    assert main([command, "--config", str(daemon_config), "--connection", value]) == 2
+    err = _err(capsys)
+    assert f"crosswind: --connection: {value!r}: {why}" in err
+    assert "OK" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["check-config", "run"])
+@pytest.mark.parametrize("sub", ["", "sub"])
+def test_a_state_dir_override_that_is_a_file_is_a_config_error(
+        daemon_config: pathlib.Path, afile: pathlib.Path, command: str, sub: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # Before: check-config said OK, then run gave a FileExistsError traceback.
+    state = afile / sub if sub else afile
+    assert main([command, "--config", str(daemon_config), "--state-dir", str(state)]) == 2
+    assert f"crosswind: --state-dir: {str(state)!r}: " in _err(capsys)
+    assert afile.read_text() == "hello\n"
+
+
+@pytest.mark.parametrize("command", ["check-config", "run"])
+def test_a_state_dir_in_the_file_that_is_a_file_names_the_file_and_field(
+        daemon_config: pathlib.Path, afile: pathlib.Path, command: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    daemon_config.write_text(daemon_config.read_text().replace("state_dir: state",
+                                                               f"state_dir: {afile}"))
+    assert main([command, "--config", str(daemon_config)]) == 2
+    assert (f"crosswind: {daemon_config}: state_dir: {str(afile)!r}: exists and is not a "
+            "directory") in _err(capsys)
+
+
+def test_good_overrides_are_still_accepted(
+        daemon_config: pathlib.Path, tmp_path: pathlib.Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check-config", "--config", str(daemon_config), "--connection",
+                 "udpin:127.0.0.1:0", "--state-dir", str(tmp_path / "new" / "state")]) == 0
+    out = capsys.readouterr().out
+    assert "OK" in out and "connection udpin:127.0.0.1:0" in out
+    assert not (tmp_path / "new").exists()  # check-config creates nothing

@@ -1,18 +1,23 @@
 """``crosswind run`` (the daemon) and ``crosswind check-config`` (validate, plan, exit).
 
-A bad configuration is reported (file, field, value, why) with exit status 2 before any
-MAVLink traffic; a fatal error at run time exits 1 after the hand-back.
+A bad configuration or command-line override (--connection, --state-dir) is reported (file or
+option, field, value, why) with exit status 2 before any MAVLink traffic; a fatal error at run
+time exits 1 after the hand-back.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import logging
+import pathlib
 import signal
 import sys
 
+from crosswind.atomicfile import output_dir_problem
 from crosswind.guidance.geometry import GuidanceError
+from crosswind.mavlink.transport import ConnectionStringError, parse_connection
 from crosswind.service import param_schema as ps
 from crosswind.service.config import ConfigError, DaemonConfig, load_config
 from crosswind.service.landing_mission import landing_for
@@ -25,17 +30,50 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--state-dir", help="override state_dir")
 
 
+def _overridden(args: argparse.Namespace) -> DaemonConfig:
+    """The file's configuration with the command line's overrides, each checked as the file's
+    own field is (ConfigError naming the option and the value)."""
+    cfg = load_config(args.config)
+    connection = getattr(args, "connection", None)
+    if connection is not None:
+        try:
+            parse_connection(connection)
+        except ConnectionStringError as exc:
+            why = str(exc).removeprefix(f"connection string {connection!r}: ")
+            raise ConfigError([f"--connection: {connection!r}: {why}"]) from None
+        cfg = dataclasses.replace(cfg, mavlink=dataclasses.replace(cfg.mavlink,
+                                                                   connection=connection))
+    state_dir = getattr(args, "state_dir", None)
+    if state_dir is not None:
+        cfg = dataclasses.replace(cfg, state_dir=pathlib.Path(state_dir))
+    # Whether it is or can be a directory; writable is the daemon's user's business (checked
+    # by run, which is that user: check-config may be run by another).
+    problem = output_dir_problem(cfg.state_dir, writable=False)
+    if problem is not None:
+        raise ConfigError([f"{_state_dir_field(args, cfg)}: {problem}"])
+    return cfg
+
+
+def _state_dir_field(args: argparse.Namespace, cfg: DaemonConfig) -> str:
+    """Where the state directory came from, and its value, as an error names them."""
+    if getattr(args, "state_dir", None) is not None:
+        return f"--state-dir: {args.state_dir!r}"
+    return f"{cfg.source}: state_dir: {str(cfg.state_dir)!r}"
+
+
+def _make_state_dir(args: argparse.Namespace, cfg: DaemonConfig) -> str | None:
+    """Create the state directory as the daemon would, or say why it cannot be used."""
+    try:
+        cfg.state_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"{_state_dir_field(args, cfg)}: cannot create it: {exc.strerror or exc}"
+    problem = output_dir_problem(cfg.state_dir)
+    return None if problem is None else f"{_state_dir_field(args, cfg)}: {problem}"
+
+
 def load_all(args: argparse.Namespace) -> tuple[DaemonConfig, LoadedLanding]:
     """Config + landing + a trial plan with the default parameters; raises with a message."""
-    import dataclasses
-    import pathlib
-
-    cfg = load_config(args.config)
-    if getattr(args, "connection", None):
-        cfg = dataclasses.replace(cfg, mavlink=dataclasses.replace(cfg.mavlink,
-                                                                   connection=args.connection))
-    if getattr(args, "state_dir", None):
-        cfg = dataclasses.replace(cfg, state_dir=pathlib.Path(args.state_dir))
+    cfg = _overridden(args)
     from crosswind.service.signing import load_key
 
     load_key(cfg)  # a bad key file is a configuration error, found before any traffic
@@ -72,6 +110,10 @@ def run(args: argparse.Namespace) -> int:
     if loaded is None:
         return 2
     cfg, _ = loaded
+    problem = _make_state_dir(args, cfg)  # the daemon's first act, a configuration error
+    if problem is not None:
+        print(f"crosswind: {problem}", file=sys.stderr)
+        return 2
     logging.basicConfig(level=cfg.log_level.upper(), stream=sys.stdout,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     from crosswind.service.daemon import Daemon
