@@ -211,3 +211,58 @@ def test_good_overrides_are_still_accepted(
     out = capsys.readouterr().out
     assert "OK" in out and "connection udpin:127.0.0.1:0" in out
     assert not (tmp_path / "new").exists()  # check-config creates nothing
+
+
+# --- scenarios ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["sim", "demo"])
+def test_a_negative_seed_is_refused_naming_seed(
+        command: str, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str], tmp_path: pathlib.Path) -> None:
+    import crosswind.sim.demo as demo
+    import crosswind.sim.runner as runner
+
+    monkeypatch.setattr(runner, "run_scenario", _must_not_run)
+    monkeypatch.setattr(demo, "run_demo", _must_not_run)
+    argv = ["sim", str(DEMO)] if command == "sim" else ["demo", "--out", str(tmp_path / "d")]
+    assert main([*argv, "--seed", "-1"]) == 2  # before: a numpy ValueError traceback
+    assert f"crosswind {command}: --seed: -1: must be an integer >= 0" in _err(capsys)
+
+
+def test_seed_overrides_take_numpy_integers_and_refuse_fractions() -> None:
+    import numpy as np
+
+    from crosswind.sim.scenario import ScenarioError, load_scenario
+
+    s = load_scenario(DEMO)
+    assert s.with_overrides(seed=np.int64(7)).seed == 7  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match=r"--seed: 1\.5: must be an integer >= 0"):
+        s.with_overrides(seed=1.5)  # type: ignore[arg-type]
+
+
+SCENARIO = f"""
+name: t
+landing: {ROOT}/config/landing/paper_table6.yaml
+aircraft: {ROOT}/config/aircraft.yaml
+plant: {ROOT}/config/sitl
+wind: {{speed_mps: 3.0, gust: GUST}}
+initial: {{north_m: 0.0}}
+"""
+
+
+@pytest.mark.parametrize(("gust", "field", "why"), [
+    ("{start_s: 1, duration_s: 2, colour: 3}", "wind.gust.colour", "unknown field"),
+    ("{duration_s: 2}", "wind.gust.start_s", "required field is missing"),
+    ("{start_s: 1, duration_s: 2, east_mps: 99}", "wind.gust.east_mps", "must be within"),
+    ("[1, 2]", "wind.gust", "must be a mapping"),
+])
+def test_gust_errors_name_wind_gust(tmp_path: pathlib.Path, gust: str, field: str,
+                                    why: str) -> None:
+    from crosswind.sim.scenario import ScenarioError, load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO.replace("GUST", gust))
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert str(err.value).startswith(f"{path}: {field}: ") and why in str(err.value)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import pathlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -103,7 +104,13 @@ class Scenario:
                 raise ScenarioError(f"--mode: {mode!r}: must be one of {', '.join(MODES)}")
             out = dataclasses.replace(out, mode=PatternMode(mode))
         if seed is not None:
-            out = dataclasses.replace(out, seed=int(seed))
+            try:
+                value = -1 if isinstance(seed, bool) else operator.index(seed)  # numpy's too
+            except TypeError:
+                value = -1
+            if value < 0:  # numpy refuses a negative seed, with a traceback after the setup
+                raise ScenarioError(f"--seed: {seed!r}: must be an integer >= 0")
+            out = dataclasses.replace(out, seed=value)
         if wind_mps is not None:
             if not (math.isfinite(wind_mps) and 0.0 <= wind_mps <= 40.0):
                 raise ScenarioError(f"--wind: {wind_mps!r}: must be within [0, 40] m/s")
@@ -132,15 +139,17 @@ class _Reader:
         return ScenarioError(f"{self.path}: {where}: {value!r}: {why}")
 
     def section(self, data: Mapping[str, Any], key: str, allowed: set[str],
-                required: bool = False) -> Mapping[str, Any]:
+                required: bool = False, where: str = "") -> Mapping[str, Any]:
+        """``data[key]``, a mapping of ``allowed`` keys; ``where``: the dotted path of
+        ``data`` in the file ("wind." for wind.gust)."""
         if key not in data:
             if required:
-                raise self.fail(key, None, "required section is missing")
+                raise self.fail(f"{where}{key}", None, "required section is missing")
             return {}
         raw = data[key]
         if not isinstance(raw, Mapping):
-            raise self.fail(key, raw, "must be a mapping")
-        self.known(raw, allowed, f"{key}.")
+            raise self.fail(f"{where}{key}", raw, "must be a mapping")
+        self.known(raw, allowed, f"{where}{key}.")
         return raw
 
     def known(self, data: Mapping[str, Any], allowed: set[str], prefix: str = "") -> None:
@@ -216,7 +225,8 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
         turbulence = turbulence or None  # 0 is off, as the plant's SIM_WIND_TURB
     gust = None
     if w.get("gust") is not None:
-        g = r.section(w, "gust", {"start_s", "duration_s", "north_mps", "east_mps", "down_mps"})
+        g = r.section(w, "gust", {"start_s", "duration_s", "north_mps", "east_mps", "down_mps"},
+                      where="wind.")
         gust = Gust(r.number(g, "wind.gust.", "start_s", None, 0.0),
                     r.number(g, "wind.gust.", "duration_s", None, 0.01, 600.0),
                     *(r.number(g, "wind.gust.", k, 0.0, -30.0, 30.0)
