@@ -266,3 +266,46 @@ def test_gust_errors_name_wind_gust(tmp_path: pathlib.Path, gust: str, field: st
     with pytest.raises(ScenarioError) as err:
         load_scenario(path)
     assert str(err.value).startswith(f"{path}: {field}: ") and why in str(err.value)
+
+
+# --- plan -----------------------------------------------------------------------------------------
+
+TABLE6 = ROOT / "config" / "landing" / "paper_table6.yaml"
+
+
+@pytest.mark.parametrize(("name", "why"), [
+    ("x.txt", "--plot: 'DIR/x.txt': unsupported figure format 'txt' (use one of "),
+    ("x.xyz", "--plot: 'DIR/x.xyz': unsupported figure format 'xyz'"),
+    ("afile/x.png", "--plot: 'DIR/afile/x.png': DIR/afile: exists and is not a directory"),
+    ("adir.png", "--plot: 'DIR/adir.png': is a directory"),
+])
+def test_plan_refuses_a_plot_it_cannot_write_before_printing_anything(
+        tmp_path: pathlib.Path, afile: pathlib.Path, name: str, why: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "adir.png").mkdir()
+    assert main(["plan", "--config", str(TABLE6), "--plot", str(tmp_path / name)]) == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert f"crosswind plan: {why.replace('DIR', str(tmp_path))}" in captured.err
+    assert captured.out == ""  # before: the summary, then a ValueError traceback
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir.png", "afile"]
+
+
+@pytest.mark.parametrize(("name", "written"), [("pdir", "pdir.png"), ("p.svg", "p.svg")])
+def test_plan_says_where_the_plot_really_went(
+        tmp_path: pathlib.Path, name: str, written: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", "--config", str(TABLE6), "--plot", str(tmp_path / name)]) == 0
+    assert f"plot written to {tmp_path / written}\n" in capsys.readouterr().out
+    assert (tmp_path / written).stat().st_size > 0
+
+
+@pytest.mark.parametrize("option", ["--acceptance", "--radius"])
+@pytest.mark.parametrize("value", ["inf", "nan", "-5", "0"])
+def test_plan_refuses_a_distance_that_is_not_finite_and_positive(
+        option: str, value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", "--config", str(TABLE6), option, value]) == 2
+    captured = capsys.readouterr()
+    assert f"crosswind plan: {option}: {float(value)!r}: must be a finite number > 0" \
+        in captured.err
+    assert captured.out == ""

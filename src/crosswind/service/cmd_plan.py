@@ -1,7 +1,9 @@
 """``crosswind plan``: print, export or plot a landing pattern (CASE 0/1/2, section 4.2).
 
-Exit status: 0 on success, 2 for a bad configuration or an infeasible pattern (the message
-names the file, the field, the value and the rule, or the radius constraint that failed).
+Exit status: 0 on success, 2 for a bad option, a bad configuration or an infeasible pattern
+(the message names the option or file, the field, the value and the rule, or the radius
+constraint that failed; options, --plot's format and directory included, are checked before
+anything is printed), 1 when the plot could not be written (an existing file is kept).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import pathlib
 import sys
 from typing import Any
 
-from crosswind.atomicfile import atomic_savefig
+from crosswind.atomicfile import atomic_savefig, figure_format, figure_path, output_dir_problem
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.pattern import (
     DEFAULT_ACCEPTANCE_M,
@@ -47,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="CASE 0/1 waypoint acceptance distance in metres")
     parser.add_argument("--json", action="store_true", help="print a machine-readable form")
     parser.add_argument("--plot", type=pathlib.Path, default=None, metavar="OUT.png",
-                        help="draw the 2D track and the altitude profile")
+                        help="draw the 2D track and the altitude profile (the format is the "
+                             "suffix's: .png, .svg, .pdf, ...; .png is added without one)")
 
 
 def _finite(x: float) -> float | None:
@@ -130,7 +133,30 @@ def plot_pattern(p: LandingPattern, out: pathlib.Path) -> pathlib.Path:
         plt.close(fig)
 
 
+def _option_problem(args: argparse.Namespace) -> str | None:
+    """A bad --radius, --acceptance or --plot, found before anything is planned or printed."""
+    for option, value in (("--radius", args.radius), ("--acceptance", args.acceptance)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            return f"{option}: {value!r}: must be a finite number > 0 (metres)"
+    if args.plot is not None:
+        target = figure_path(args.plot)
+        try:
+            figure_format(target)
+        except ValueError as exc:
+            return f"--plot: {exc}"
+        if target.is_dir():
+            return f"--plot: {str(target)!r}: is a directory"
+        problem = output_dir_problem(target.parent)
+        if problem is not None:
+            return f"--plot: {str(args.plot)!r}: {target.parent}: {problem}"
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
+    problem = _option_problem(args)
+    if problem is not None:
+        print(f"crosswind plan: {problem}", file=sys.stderr)
+        return EXIT_BAD_CONFIG
     try:
         spec = load_landing_spec(args.config)
         limits = (load_aircraft_limits(args.aircraft) if args.aircraft is not None
@@ -150,11 +176,11 @@ def run(args: argparse.Namespace) -> int:
         print(pattern.summary())
     if args.plot is not None:
         try:
-            plot_pattern(pattern, args.plot)
+            written = plot_pattern(pattern, args.plot)
         except OSError as exc:
-            print(f"crosswind plan: cannot write {args.plot}: {exc.strerror or exc}",
-                  file=sys.stderr)
+            print(f"crosswind plan: cannot write {exc.filename or args.plot}: "
+                  f"{exc.strerror or exc}", file=sys.stderr)
             return 1
         if not args.json:
-            print(f"plot written to {args.plot}")
+            print(f"plot written to {written}")  # OUT.png for an OUT without a suffix
     return 0
