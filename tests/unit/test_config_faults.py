@@ -283,3 +283,28 @@ def test_empty_or_mistyped_values_are_config_errors(
         f"{prefix}{config}: {e}" for e in expected]
     assert received(udp) == b""
     assert not (tmp_path / "state").exists()  # no logs opened, nothing written
+
+
+@pytest.mark.parametrize("command", ["check-config", "run"])
+def test_typos_in_the_landing_and_aircraft_files_stop_the_daemon(
+        tmp_path: Path, udp: socket.socket, command: str) -> None:
+    # Accepted silently, they left the defaults in force (flare gain 0.5, bank 20 deg).
+    landing, aircraft = tmp_path / "landing.yaml", tmp_path / "aircraft.yaml"
+    landing.write_text(PATTERN.read_text().replace("  gain: 0.5", "  gian: 0.9"))
+    aircraft.write_text(AIRCRAFT.read_text().replace("max_bank_deg: 20.0", "max_bank_dg: 45.0"))
+    config = tmp_path / "crosswind.yaml"
+    config.write_text(config_text(udp.getsockname()[1]).replace(str(PATTERN), str(landing)))
+    result = crosswind(command, config)
+    assert result.code == 2, result.out
+    assert result.problems(landing) == [
+        f"crosswind: {landing}: flare.gian: unknown field, got 0.9 "
+        "(known: gain, touchdown_airspeed_mps)"]
+    config.write_text(config_text(udp.getsockname()[1]).replace(str(AIRCRAFT), str(aircraft)))
+    result = crosswind(command, config)
+    assert result.code == 2, result.out
+    (problem,) = result.problems(aircraft)
+    assert problem.startswith(f"crosswind: {aircraft}: max_bank_dg: unknown field, got 45.0 "
+                              "(known: airspeed_max_mps, ")
+    assert "Traceback" not in result.out
+    assert received(udp) == b""
+    assert not (tmp_path / "state").exists()

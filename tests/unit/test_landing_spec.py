@@ -22,6 +22,7 @@ from crosswind.guidance.landing.spec import (
     runway_to_ned,
     spec_from_mapping,
     spec_from_runway,
+    unknown_fields,
 )
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -132,6 +133,26 @@ def test_options_default_when_absent_and_refuse_a_section_that_is_not_a_mapping(
     for key, value in (("window", [1, 2]), ("window", "lateral_m"), ("flare", 5)):
         with pytest.raises(SpecError, match=rf"^{key}: must be a mapping, got "):
             options_from_mapping({key: value})
+
+
+def test_unknown_keys_are_all_reported_with_their_path(raw: dict[str, Any]) -> None:
+    assert unknown_fields(raw) == []
+    raw["window"]["lateral"] = 1.0
+    raw["waypoints"]["G"]["airspeed"] = 3
+    raw["waypont"] = {name: {"north_m": 0.0} for name in "ABCDEFGHIJ"}
+    with pytest.raises(SpecError) as err:
+        spec_from_mapping(raw)
+    lines = str(err.value).splitlines()
+    assert [line.split(":")[0] for line in lines] == ["waypont", "waypoints.G.airspeed",
+                                                      "window.lateral"]
+    assert len(lines[0]) < 200  # a long value is cut short
+    assert lines[1] == ("waypoints.G.airspeed: unknown field, got 3 (known: airspeed_mps, "
+                        "alt_amsl_m, east_m, north_m)")
+
+
+def test_unknown_aircraft_key_is_refused() -> None:
+    with pytest.raises(SpecError, match=r"^max_bank_dg: unknown field, got 45 \(known: "):
+        limits_from_mapping({"max_bank_dg": 45})
 
 
 def test_aircraft_yaml_limits_in_radians() -> None:

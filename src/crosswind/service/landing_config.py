@@ -7,7 +7,9 @@ Three frames for a landing file (``frame:``):
 - ``runway``: only the runway is given (threshold north/east or lat/lon, heading); the pattern is
   the paper's Table 6 shape placed by crosswind.guidance.landing.spec.spec_from_runway, on the
   ``side`` (right/left) asked for.
-Every error names the file, the field, the value and the rule.
+Every error names the file, the field, the value and the rule. A key no reader knows is an
+error too (a typo would leave a default in force), all of them reported at once, one line
+each, with the keys the section may hold (spec.LANDING_FIELDS and its frame variants here).
 """
 
 from __future__ import annotations
@@ -21,18 +23,50 @@ import yaml
 
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.spec import (
+    LANDING_FIELDS,
     AircraftLimits,
     LandingSpec,
     limits_from_mapping,
     options_from_mapping,
     spec_from_mapping,
     spec_from_runway,
+    unknown_fields,
 )
 from crosswind.service.geodesy import GeodesyError, LocalFrame
 
 
 class LandingConfigError(ValueError):
-    """A landing or aircraft file that cannot be used: ``file: field: rule, got value``."""
+    """A landing or aircraft file that cannot be used: ``file: field: rule, got value``, one
+    line per problem (every unknown key is reported at once)."""
+
+
+_THRESHOLD_LL = ("threshold_lat_deg", "threshold_lon_deg")
+_GEODETIC_FIELDS = {**LANDING_FIELDS, "runway": (*LANDING_FIELDS["runway"], *_THRESHOLD_LL),
+                    "waypoints.*": (*LANDING_FIELDS["waypoints.*"], "lat_deg", "lon_deg")}
+_RUNWAY_FIELDS = {**{k: v for k, v in _GEODETIC_FIELDS.items() if not k.startswith("waypoints")},
+                  "": (*(k for k in LANDING_FIELDS[""] if k != "waypoints"), "side")}
+
+
+def _error(path: pathlib.Path, exc: Exception) -> LandingConfigError:
+    return LandingConfigError("\n".join(f"{path}: {line}" for line in str(exc).splitlines()))
+
+
+def _refuse_unknown(data: Mapping[str, Any], known: Mapping[str, tuple[str, ...]]) -> None:
+    lines = unknown_fields(data, known)
+    if lines:
+        raise GuidanceError("\n".join(lines))
+
+
+def _geodetic(m: Mapping[str, Any], path: str, ll: tuple[str, str], ne: tuple[str, str]) -> bool:
+    """True when ``m`` gives its position as lat/lon; both ways at once is an error (one of
+    them would be ignored)."""
+    geo = any(k in m for k in ll)
+    if geo and any(k in m for k in ne):
+        raise GuidanceError(f"{path}: give {ll[0]}/{ll[1]} or {ne[0]}/{ne[1]}, not both")
+    return geo
+
+
+_RUNWAY_LL_NE = (_THRESHOLD_LL, ("threshold_north_m", "threshold_east_m"))
 
 
 def _read(path: pathlib.Path) -> Mapping[str, Any]:
@@ -75,12 +109,11 @@ def _geodetic_to_local(data: Mapping[str, Any]) -> dict[str, Any]:
     frame = _origin(data)
     out = dict(data)
     rw = data.get("runway")
-    if isinstance(rw, Mapping) and "threshold_lat_deg" in rw:
-        rw = dict(rw)
+    if isinstance(rw, Mapping) and _geodetic(rw, "runway", *_RUNWAY_LL_NE):
         n, e, _ = frame.to_ned(_num(rw, "runway.threshold_lat_deg"),
                                _num(rw, "runway.threshold_lon_deg"), frame.alt_m)
-        rw["threshold_north_m"], rw["threshold_east_m"] = n, e
-        out["runway"] = rw
+        out["runway"] = {**{k: v for k, v in rw.items() if k not in _THRESHOLD_LL},
+                         "threshold_north_m": n, "threshold_east_m": e}
     wsec = data.get("waypoints")
     if isinstance(wsec, Mapping):
         wps: dict[str, Any] = {}
@@ -88,9 +121,10 @@ def _geodetic_to_local(data: Mapping[str, Any]) -> dict[str, Any]:
             if not isinstance(w, Mapping):
                 raise GuidanceError(f"waypoints.{name}: must be a mapping, got {w!r}")
             w = dict(w)
-            if "lat_deg" in w or "lon_deg" in w:
+            if _geodetic(w, f"waypoints.{name}", ("lat_deg", "lon_deg"), ("north_m", "east_m")):
                 n, e, _ = frame.to_ned(_num(w, f"waypoints.{name}.lat_deg"),
                                        _num(w, f"waypoints.{name}.lon_deg"), frame.alt_m)
+                del w["lat_deg"], w["lon_deg"]
                 w["north_m"], w["east_m"] = n, e
             wps[name] = w
         out["waypoints"] = wps
@@ -99,10 +133,11 @@ def _geodetic_to_local(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _from_runway(data: Mapping[str, Any]) -> LandingSpec:
+    _refuse_unknown(data, _RUNWAY_FIELDS)  # waypoints, for one: the pattern is placed here
     rw = data.get("runway")
     if not isinstance(rw, Mapping):
         raise GuidanceError(f"runway: must be a mapping, got {rw!r}")
-    if "threshold_lat_deg" in rw:
+    if _geodetic(rw, "runway", *_RUNWAY_LL_NE):
         n, e, _ = _origin(data).to_ned(_num(rw, "runway.threshold_lat_deg"),
                                        _num(rw, "runway.threshold_lon_deg"),
                                        _num(rw, "runway.alt_amsl_m"))
@@ -128,6 +163,7 @@ def load_landing_spec(path: str | pathlib.Path) -> LandingSpec:
     try:
         frame = data.get("frame", "local")
         if frame == "geodetic":
+            _refuse_unknown(data, _GEODETIC_FIELDS)
             return spec_from_mapping(_geodetic_to_local(data))
         if frame == "runway":
             return _from_runway(data)
@@ -135,7 +171,7 @@ def load_landing_spec(path: str | pathlib.Path) -> LandingSpec:
             raise GuidanceError(f"frame: must be local, geodetic or runway, got {frame!r}")
         return spec_from_mapping(data)
     except GuidanceError as exc:
-        raise LandingConfigError(f"{p}: {exc}") from None
+        raise _error(p, exc) from None
 
 
 def load_landing_frame(path: str | pathlib.Path) -> LocalFrame:
@@ -145,7 +181,7 @@ def load_landing_frame(path: str | pathlib.Path) -> LocalFrame:
     try:
         return _origin(_read(p))
     except GuidanceError as exc:
-        raise LandingConfigError(f"{p}: {exc}") from None
+        raise _error(p, exc) from None
 
 
 def load_aircraft_limits(path: str | pathlib.Path) -> AircraftLimits:
@@ -155,4 +191,4 @@ def load_aircraft_limits(path: str | pathlib.Path) -> AircraftLimits:
     try:
         return limits_from_mapping(data)
     except GuidanceError as exc:
-        raise LandingConfigError(f"{p}: {exc}") from None
+        raise _error(p, exc) from None

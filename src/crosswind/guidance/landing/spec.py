@@ -316,14 +316,59 @@ def _section(data: Mapping[str, object], key: str, required: bool = True) -> Map
     return v
 
 
+LANDING_FIELDS: Mapping[str, tuple[str, ...]] = {
+    "": ("name", "frame", "origin", "runway", "waypoints", "window", "flare", "max_attempts"),
+    "origin": ("lat_deg", "lon_deg", "alt_amsl_m"),
+    "runway": ("threshold_north_m", "threshold_east_m", "heading_deg", "length_m", "width_m",
+               "alt_amsl_m"),
+    "waypoints": WAYPOINT_NAMES,
+    "waypoints.*": ("north_m", "east_m", "alt_amsl_m", "airspeed_mps"),
+    "window": ("lateral_m", "height_m", "airspeed_mps"),
+    "flare": ("gain", "touchdown_airspeed_mps"),
+}
+"""The keys of a local-frame landing file per section ("" the top, "waypoints.*" each one)."""
+
+AIRCRAFT_FIELDS = ("name", "airspeed_min_mps", "airspeed_max_mps", "cruise_airspeed_mps",
+                   "approach_airspeed_mps", "max_bank_deg", "min_turn_radius_m", "max_wind_mps",
+                   "max_glide_deg")
+"""The keys of an aircraft file; name, cruise_ and approach_airspeed_mps are informational."""
+
+
+def _unknown(data: Mapping[str, object], path: str, known: tuple[str, ...]) -> list[str]:
+    what = "waypoint" if path == "waypoints" else "field"
+    got = {k: repr(v) if len(repr(v)) <= 60 else repr(v)[:56] + " ..." for k, v in data.items()}
+    return [f"{path}{'.' if path else ''}{k}: unknown {what}, got {got[k]} (known: "
+            f"{', '.join(sorted(known))})" for k in data if k not in known]
+
+
+def unknown_fields(data: Mapping[str, object],
+                   known: Mapping[str, tuple[str, ...]] = LANDING_FIELDS) -> list[str]:
+    """One line per key of a landing file that no reader knows (a typo would leave a default
+    in force); ``known`` is LANDING_FIELDS or a frame's variant of it. Sections that are not
+    mappings are left for the readers to report."""
+    out = _unknown(data, "", known[""])
+    for key in (k for k in known if k not in ("", "waypoints.*")):
+        section = data.get(key)
+        if isinstance(section, Mapping):
+            out += _unknown(section, key, known[key])
+            if key == "waypoints":
+                out += [line for n, w in section.items() if isinstance(w, Mapping)
+                        for line in _unknown(w, f"waypoints.{n}", known["waypoints.*"])]
+    return out
+
+
 def spec_from_mapping(data: Mapping[str, object]) -> LandingSpec:
     """Build a LandingSpec from the structure of config/landing/paper_table6.yaml (frame local).
 
     Geodetic waypoints are converted to local metres at the service edge before this call.
+    Every unknown key is reported at once, one line each.
     """
     frame = data.get("frame", "local")
     if frame != "local":
         raise SpecError(f"frame: must be 'local' here (convert geodetic first), got {frame!r}")
+    unknown = unknown_fields(data)
+    if unknown:
+        raise SpecError("\n".join(unknown))
     rw = _section(data, "runway")
     runway_alt = _num(rw, "runway.", "alt_amsl_m")
     origin = _section(data, "origin", required=False)
@@ -340,10 +385,6 @@ def spec_from_mapping(data: Mapping[str, object]) -> LandingSpec:
         width_m=_positive("runway.width_m", _num(rw, "runway.", "width_m")),
     )
     wsec = _section(data, "waypoints")
-    unknown = sorted(str(k) for k in wsec if k not in WAYPOINT_NAMES)
-    if unknown:
-        raise SpecError(f"waypoints.{unknown[0]}: unknown waypoint, expected one of "
-                        f"{', '.join(WAYPOINT_NAMES)}")
     waypoints = []
     for name in WAYPOINT_NAMES:
         w = _get(wsec, "waypoints.", name)
@@ -377,7 +418,14 @@ def options_from_mapping(data: Mapping[str, object]) -> tuple[WindowLimits, Flar
 
 
 def limits_from_mapping(data: Mapping[str, object]) -> AircraftLimits:
-    """AircraftLimits from the structure of config/aircraft.yaml (degrees there, radians here)."""
+    """AircraftLimits from the structure of config/aircraft.yaml (degrees there, radians here);
+    every unknown key is reported at once, one line each."""
+    unknown = _unknown(data, "", AIRCRAFT_FIELDS)
+    if unknown:
+        raise SpecError("\n".join(unknown))
+    for key in ("cruise_airspeed_mps", "approach_airspeed_mps"):
+        if key in data:
+            _num(data, "", key)
     d = AircraftLimits()
     return AircraftLimits(
         airspeed_min_mps=_num(data, "", "airspeed_min_mps", d.airspeed_min_mps),
