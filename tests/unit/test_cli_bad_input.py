@@ -309,3 +309,17 @@ def test_plan_refuses_a_distance_that_is_not_finite_and_positive(
     assert f"crosswind plan: {option}: {float(value)!r}: must be a finite number > 0" \
         in captured.err
     assert captured.out == ""
+
+
+@pytest.mark.parametrize("kind", ["directory", "binary"])
+def test_an_unreadable_results_file_is_named(
+        tmp_path: pathlib.Path, kind: str, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "c"
+    out.mkdir()
+    results = out / "results.jsonl"
+    if kind == "directory":
+        results.mkdir()
+    else:
+        results.write_bytes(b"\xff\xfe\n")
+    assert main([*CAMPAIGN, "--out", str(out), "--resume"]) == 2
+    assert f"crosswind campaign: {results}: cannot read: " in _err(capsys)

@@ -313,7 +313,11 @@ def read_results(path: pathlib.Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
     out = []
-    lines = path.read_text().splitlines()
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
+        raise CampaignError(f"{path}: cannot read: {why}: fix or remove it") from None
     for n, line in enumerate(lines, 1):
         if not line.strip():
             continue
