@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 
 from crosswind.mavlink.transport import ConnectionStringError, parse_connection
+from crosswind.yamlfile import safe_load_strict
 
 
 class ConfigError(ValueError):
@@ -180,7 +181,7 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
     except OSError as exc:
         raise ConfigError([f"{path}: cannot read: {exc.strerror}"]) from exc
     try:
-        data = yaml.safe_load(text) or {}
+        data = safe_load_strict(text) or {}
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"

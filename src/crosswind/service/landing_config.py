@@ -33,6 +33,7 @@ from crosswind.guidance.landing.spec import (
     unknown_fields,
 )
 from crosswind.service.geodesy import GeodesyError, LocalFrame
+from crosswind.yamlfile import safe_load_strict
 
 
 class LandingConfigError(ValueError):
@@ -71,7 +72,7 @@ _RUNWAY_LL_NE = (_THRESHOLD_LL, ("threshold_north_m", "threshold_east_m"))
 
 def _read(path: pathlib.Path) -> Mapping[str, Any]:
     try:
-        data = yaml.safe_load(path.read_text())
+        data = safe_load_strict(path.read_text())
     except OSError as exc:
         raise LandingConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:

@@ -24,6 +24,7 @@ import yaml
 
 from crosswind.guidance.landing.pattern import PatternMode
 from crosswind.guidance.landing.spec import FlareSpec, LandingSpec, Waypoint
+from crosswind.yamlfile import safe_load_strict
 
 MODES = tuple(m.value for m in PatternMode)  # straight, helix, ll, auto
 
@@ -197,7 +198,7 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
     p = pathlib.Path(path)
     r = _Reader(p)
     try:
-        data = yaml.safe_load(p.read_text())
+        data = safe_load_strict(p.read_text())
     except OSError as exc:
         raise ScenarioError(f"{p}: cannot read: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
