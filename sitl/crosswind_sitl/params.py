@@ -185,10 +185,26 @@ class WindParams:
 T = TypeVar("T")
 
 
-def _check_number(value: Any, meta: Mapping[str, Any], where: str) -> float:
+def as_float(value: Any) -> float | None:
+    """``value`` as a float (an integer beyond any float: inf), or None when it is not a number
+    (YAML's true / false are not numbers)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
+def kind(value: Any) -> str:
+    """The YAML-ish name of ``value``'s type, for an error: null, list, str, ..."""
+    return "null" if value is None else type(value).__name__
+
+
+def _check_number(value: Any, meta: Mapping[str, Any], where: str) -> float:
+    x = as_float(value)
+    if x is None:
         raise SitlConfigError(f"{where}: must be a number, got {value!r}")
-    x = float(value)
     if not math.isfinite(x):
         raise SitlConfigError(f"{where}: must be finite, got {value!r}")
     for key, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
@@ -201,21 +217,28 @@ def _check_number(value: Any, meta: Mapping[str, Any], where: str) -> float:
     return x
 
 
+def at(source: str, path: str) -> str:
+    """``source: path``, either part left out when empty: the head of an error message."""
+    return ": ".join(part for part in (source, path) if part)
+
+
 def load_dataclass(cls: type[T], mapping: Any, source: str, prefix: str = "") -> T:
     """Build the frozen dataclass ``cls`` from ``mapping``; absent keys keep their default.
 
-    Nested dataclass fields take nested mappings. Unknown keys are errors (typos must not be
-    silently ignored)."""
-    where = f"{source}: {prefix.rstrip('.')}" if prefix else source
-    if mapping is None:
+    Nested dataclass fields take nested mappings (a nested key present with no value is an
+    error, not its defaults). Unknown keys are errors (typos must not be silently ignored).
+    Errors read ``source: prefix.key: ...``; ``source`` is the file (empty for a document that
+    has none) and ``prefix`` the key path of ``mapping`` inside it."""
+    where = at(source, prefix.rstrip("."))
+    if mapping is None and not prefix:
         mapping = {}
     if not isinstance(mapping, Mapping):
-        raise SitlConfigError(f"{where}: must be a mapping, got {type(mapping).__name__}")
+        raise SitlConfigError(f"{where}: must be a mapping, got {kind(mapping)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(mapping) - set(fields))
+    unknown = sorted(str(k) for k in mapping if k not in fields)
     if unknown:
-        raise SitlConfigError(f"{where}: unknown key(s) {', '.join(map(str, unknown))}; "
+        raise SitlConfigError(f"{where}: unknown key(s) {', '.join(unknown)}; "
                               f"known: {', '.join(fields)}")
     values: dict[str, Any] = {}
     for name, f in fields.items():
@@ -223,7 +246,7 @@ def load_dataclass(cls: type[T], mapping: Any, source: str, prefix: str = "") ->
             continue
         raw = mapping[name]
         hint = hints[name]
-        here = f"{source}: {prefix}{name}"
+        here = at(source, f"{prefix}{name}")
         if dataclasses.is_dataclass(hint):
             values[name] = load_dataclass(typing.cast(type, hint), raw, source,
                                           f"{prefix}{name}.")
@@ -266,5 +289,5 @@ def load_wind_params(mapping: Any, source: str = "wind.yaml") -> WindParams:
 __all__ = [
     "AeroCoefficients", "AircraftParams", "CrashLimits", "GroundParams", "MassProperties",
     "PropulsionParams", "RunwayParams", "SitlConfigError", "TurbulenceScale", "WindParams",
-    "load_aircraft_params", "load_dataclass", "load_wind_params",
+    "as_float", "at", "kind", "load_aircraft_params", "load_dataclass", "load_wind_params",
 ]

@@ -29,10 +29,10 @@ import random
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_type_hints
 
 from crosswind_sitl.atmosphere import RHO0, density
-from crosswind_sitl.params import SitlConfigError
+from crosswind_sitl.params import SitlConfigError, as_float
 from crosswind_sitl.types import TruthState, Vec3
 
 T = TypeVar("T")
@@ -40,26 +40,35 @@ T = TypeVar("T")
 
 def load_section(cls: type[T], mapping: Mapping[str, Any] | None, where: str) -> T:
     """Build the frozen params dataclass ``cls`` from ``mapping``; unknown keys and wrong types
-    raise SitlConfigError naming ``where.key``. Missing keys keep the dataclass defaults."""
+    raise SitlConfigError naming ``where.key``. Missing keys keep the dataclass defaults. Field
+    types are the annotations: bool takes true / false, int a whole number, float any finite
+    number."""
     if mapping is None:
         mapping = {}
     if not isinstance(mapping, Mapping):
         raise SitlConfigError(f"{where}: must be a mapping, got {type(mapping).__name__}")
-    known = {f.name: f for f in fields(cls)}  # type: ignore[arg-type]
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    hints = get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     for key, value in mapping.items():
         if key not in known:
             raise SitlConfigError(f"{where}.{key}: unknown key (known: {', '.join(sorted(known))})")
-        default = known[key].default
-        if isinstance(default, bool):
+        hint = hints[key]
+        if hint is bool:
             if not isinstance(value, bool):
                 raise SitlConfigError(f"{where}.{key}: must be true or false, got {value!r}")
-        elif isinstance(default, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+        elif hint is int:
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or (isinstance(value, float) and not value.is_integer())):
+                raise SitlConfigError(f"{where}.{key}: must be a whole number, got {value!r}")
+            value = int(value)
+        elif hint is float:
+            x = as_float(value)
+            if x is None:
                 raise SitlConfigError(f"{where}.{key}: must be a number, got {value!r}")
-            if not math.isfinite(value):
+            if not math.isfinite(x):
                 raise SitlConfigError(f"{where}.{key}: must be finite, got {value!r}")
-            value = float(value)
+            value = x
         kwargs[key] = value
     try:
         return cls(**kwargs)
@@ -82,13 +91,14 @@ class GpsParams:
     vertical_drift_sigma_m: float = 3.0
     drift_tau_s: float = 120.0
     velocity_sigma_mps: float = 0.12
-    num_sats: float = 14.0
+    num_sats: int = 14  # GPS_RAW_INT satellites_visible (uint8)
     enabled: bool = True
 
     def __post_init__(self) -> None:
         _check("rate_hz", self.rate_hz, "in (0, 50]", 0.0 < self.rate_hz <= 50.0)
         _check("latency_s", self.latency_s, "in [0, 1]", 0.0 <= self.latency_s <= 1.0)
         _check("drift_tau_s", self.drift_tau_s, "> 0", self.drift_tau_s > 0.0)
+        _check("num_sats", self.num_sats, "in [0, 255]", 0 <= self.num_sats <= 255)
         for name in ("horizontal_sigma_m", "vertical_sigma_m", "horizontal_drift_sigma_m",
                      "vertical_drift_sigma_m", "velocity_sigma_mps"):
             v = getattr(self, name)
@@ -182,9 +192,11 @@ def load_sensor_params(mapping: Mapping[str, Any] | None, where: str = "sensors"
     parts: dict[str, type[Any]] = {"gps": GpsParams, "baro": BaroParams,
                                    "airspeed": AirspeedParams, "imu": ImuParams, "mag": MagParams,
                                    "rangefinder": RangefinderParams}
-    for key in mapping:
+    for key, value in mapping.items():
         if key not in parts:
             raise SitlConfigError(f"{where}.{key}: unknown sensor (known: {', '.join(parts)})")
+        if value is None:  # a sensor with every line commented out: not silently its defaults
+            raise SitlConfigError(f"{where}.{key}: must be a mapping, got null")
     built: dict[str, Any] = {k: load_section(cls, mapping.get(k), f"{where}.{k}")
                              for k, cls in parts.items()}
     return SensorParams(**built)
