@@ -100,7 +100,12 @@ async def serve(args: argparse.Namespace) -> int:
     specs = [EndpointSpec.parse(t) for t in (args.endpoint or [DEFAULT_ENDPOINT])]
     if not args.speedup > 0.0:
         raise CliError(f"--speedup {args.speedup}: must be > 0")
-    config = SimConfig.load(args.config_dir, config_overrides(args) or None)
+    if args.seed < 0:
+        raise CliError(f"--seed {args.seed}: must be an integer >= 0")
+    # An error the options' values cause names the option, one of the files' names the file.
+    options = "/".join(o for o, v in (("--home", args.home), ("--airborne", args.airborne)) if v)
+    config = SimConfig.load(args.config_dir, config_overrides(args) or None,
+                            overrides_source=options or "overrides")
     sim = Simulator(config, seed=args.seed)
     wind = None
     if args.wind:
