@@ -100,8 +100,13 @@ def prepare_landing(scenario: Scenario) -> LoadedLanding:
     """The daemon's landing source, moved to the scenario's site (scenario.Site)."""
     from crosswind.guidance.geometry import GuidanceError
     from crosswind.service.geodesy import LocalFrame
+    from crosswind.service.landing_config import load_aircraft_limits
     from crosswind.service.landing_source import LandingFileError
 
+    try:  # the scenario's aircraft: file first, so that its error is not put on landing:
+        load_aircraft_limits(scenario.aircraft_file)
+    except LandingFileError as exc:
+        raise ScenarioError(f"{scenario.source}: aircraft: {exc}") from None
     try:
         loaded = load_landing(scenario.landing_file, scenario.aircraft_file)
         spec = adapt_spec(loaded.spec, scenario.site)
@@ -168,10 +173,25 @@ def plant_documents(scenario: Scenario, landing: LoadedLanding) -> dict[str, Any
 
     Home is the landing file's origin at the runway altitude, so the plant's NED about home is
     the pattern frame; the plant's runway rectangle (its crash rule) is the landing file's.
-    The scenario's plant_overrides come last (a key the plant does not know is its loader's
-    error, SitlConfigError).
+    The scenario's plant_overrides come last. The plant directory's files must be valid on
+    their own and the overrides valid over them: a ScenarioError names the file (``plant:
+    <file path>: key: ...``) or the override (``plant_overrides: ...``) that the plant's loader
+    refuses.
     """
-    doc = copy.deepcopy(load_documents(scenario.plant_dir))
+    from crosswind_sitl.params import SitlConfigError
+
+    try:
+        files = load_documents(scenario.plant_dir)
+    except SitlConfigError as exc:
+        raise ScenarioError(f"{scenario.source}: plant: {exc}") from None
+    if scenario.plant_overrides:  # over the files alone: what is refused is the overrides'
+        try:
+            SimConfig.from_mapping(merge_overrides(files, scenario.plant_overrides,
+                                                   new_keys=True))
+        except SitlConfigError as exc:
+            raise ScenarioError(f"{scenario.source}: plant_overrides: refused by the plant: "
+                                f"{exc}") from None
+    doc = copy.deepcopy(files)
     doc["home"] = {"lat_deg": landing.frame.lat_deg, "lon_deg": landing.frame.lon_deg,
                    "alt_amsl_m": landing.spec.runway_alt_amsl_m}
     i = scenario.initial
