@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 
+from crosswind.yamlfile import safe_load_strict
 from crosswind_sitl.autopilot import (
     Autopilot,
     AutopilotConfigError,
@@ -195,7 +196,7 @@ def read_documents(config_dir: Path) -> tuple[dict[str, Any], dict[str, str]]:
     for name, key in _FILES.items():
         path = config_dir / name
         try:
-            data = yaml.safe_load(path.read_text())
+            data = safe_load_strict(path.read_text())  # a key given twice: an error
         except OSError as exc:
             raise SitlConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
         except UnicodeDecodeError:

@@ -272,3 +272,12 @@ def test_the_cli_names_a_bad_plant_file_and_exits_2(plant: pathlib.Path,
     file = edit(plant, "aircraft.yaml", "mass_kg", -3)
     assert sitl_main(["--config-dir", str(plant), "--endpoint", "tcp:127.0.0.1:0"]) == 2
     assert capsys.readouterr().err == f"crosswind-sitl: {file}: mass_kg: must be > 0, got -3\n"
+
+
+def test_a_plant_file_with_a_key_given_twice_is_refused_with_its_line(
+        tmp_path: pathlib.Path) -> None:
+    shutil.copytree(CONFIG, tmp_path / "sitl")
+    wind = tmp_path / "sitl" / "wind.yaml"
+    wind.write_text(wind.read_text() + "speed_mps: 9.0\n")
+    with pytest.raises(SitlConfigError, match=r"(?s)wind\.yaml.*'speed_mps' a second time"):
+        load_documents(tmp_path / "sitl")

@@ -48,3 +48,21 @@ def test_detector_catches_a_forbidden_import(tmp_path: pathlib.Path) -> None:
     bad = tmp_path / "bad.py"
     bad.write_text("import asyncio\nfrom pymavlink import mavutil\nimport math\n")
     assert sorted(n for n in _imports(bad) if _forbidden(n)) == ["asyncio", "pymavlink"]
+
+
+SITL_DIR = PACKAGE_DIR.parents[1].parent / "sitl" / "crosswind_sitl"
+#: the only piece of the product the plant may use: a YAML loader, not code under test
+PLANT_MAY_IMPORT = {"crosswind.yamlfile"}
+
+
+def test_the_plant_imports_nothing_of_the_code_it_tests() -> None:
+    # The L1 baseline, the estimator and the autopilot are the plant's own: sharing the
+    # guidance, the MAVLink layers or the daemon would let a bug agree with itself.
+    assert SITL_DIR.is_dir(), SITL_DIR
+    offenders = {
+        str(p.relative_to(SITL_DIR)): sorted(
+            n for n in _imports(p)
+            if (n == "crosswind" or n.startswith("crosswind.")) and n not in PLANT_MAY_IMPORT)
+        for p in SITL_DIR.rglob("*.py")
+    }
+    assert {k: v for k, v in offenders.items() if v} == {}
