@@ -98,8 +98,8 @@ async def serve(args: argparse.Namespace) -> int:
     from crosswind_sitl.simulator import SimConfig, Simulator
 
     specs = [EndpointSpec.parse(t) for t in (args.endpoint or [DEFAULT_ENDPOINT])]
-    if not args.speedup > 0.0:
-        raise CliError(f"--speedup {args.speedup}: must be > 0")
+    if not (args.speedup > 0.0 and math.isfinite(args.speedup)):
+        raise CliError(f"--speedup {args.speedup}: must be a finite number > 0")
     if args.seed < 0:
         raise CliError(f"--seed {args.seed}: must be an integer >= 0")
     # An error the options' values cause names the option, one of the files' names the file.

@@ -234,8 +234,8 @@ class MavlinkEndpoint:
         ``max_batch_wall_s`` so that sockets stay served; if the machine cannot keep up the
         plant simply runs as fast as it can (the achieved factor is in bench/).
         """
-        if not speedup > 0.0:
-            raise ValueError(f"speedup={speedup}: must be > 0")
+        if not (speedup > 0.0 and math.isfinite(speedup)):  # inf: a zero step interval
+            raise ValueError(f"speedup={speedup}: must be a finite number > 0")
         dt_wall = self.plant.physics_dt_s / speedup
         wall0 = clock()
         steps = 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import math
 
 import pytest
 
@@ -53,10 +54,11 @@ def test_pacing_catches_up_after_a_stall() -> None:
     assert 499 <= steps <= 501
 
 
-def test_pacing_refuses_a_non_positive_speedup() -> None:
+@pytest.mark.parametrize("speedup", [0.0, -1.0, math.inf, math.nan])
+def test_pacing_refuses_a_speedup_that_is_not_finite_and_positive(speedup: float) -> None:
     ep, _ = make_endpoint()
-    with pytest.raises(ValueError, match="speedup=0"):
-        asyncio.run(ep.run_paced(asyncio.Event(), 0.0))
+    with pytest.raises(ValueError, match=f"speedup={speedup}: must be a finite number > 0"):
+        asyncio.run(ep.run_paced(asyncio.Event(), speedup))
 
 
 def test_home_and_airborne_become_config_overrides() -> None:

@@ -257,6 +257,7 @@ def test_every_shipped_scenarios_plant_loads(name: str) -> None:
 
 @pytest.mark.parametrize(("argv", "expected"), [
     (["--seed", "-1"], "--seed -1: must be an integer >= 0\n"),
+    (["--speedup", "inf"], "--speedup inf: must be a finite number > 0\n"),
     (["--airborne", "0,0,30,0,6"], "--airborne: initial.airspeed_mps: no level trim at 6 m/s"),
     (["--home", "95,0,0"], "--home: home.lat_deg: must be within (-90, 90), got 95.0\n"),
 ])
