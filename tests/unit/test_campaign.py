@@ -59,10 +59,35 @@ def test_wilson_half_of_ten_is_symmetric_about_one_half() -> None:
     assert (lo, hi) == pytest.approx((0.2366, 0.7634), abs=1e-3)
 
 
-def test_rate_plot_draws_cells_at_zero_and_all_successes(tmp_path: pathlib.Path) -> None:
+def test_rate_plot_draws_cells_at_zero_and_all_successes(
+        tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import crosswind.sim.campaign_summary as summary
+
+    figures: list[Any] = []
+    real_savefig = summary.atomic_savefig
+
+    def keep_figure(fig: Any, path: pathlib.Path, **kwargs: Any) -> pathlib.Path:
+        figures.append(fig)
+        return real_savefig(fig, path, **kwargs)
+
+    monkeypatch.setattr(summary, "atomic_savefig", keep_figure)
     recs = [_record("ll", "land", 0, False, 1.0), _record("straight", "go_around", 1, False, 9)]
     path = plot_rates(summarise(recs), tmp_path / "rates.png")  # 1 of 1 and 0 of 1
-    assert path.stat().st_size > 0
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    (fig,) = figures
+    lo_1, _ = wilson(1, 1)  # 0.2065: the bar below an all-success point
+    _, hi_0 = wilson(0, 1)  # 0.7935: the bar above a no-success point
+    window, go_around = fig.axes[0], fig.axes[1]
+    assert (window.get_title(), go_around.get_title()) == ("window met at G", "go-around")
+    for ax, ll_rate in ((window, 1.0), (go_around, 0.0)):
+        bars = {c.get_label(): c for c in ax.containers}
+        assert set(bars) == {"ll", "straight"}
+        for mode, rate in (("ll", ll_rate), ("straight", 1.0 - ll_rate)):
+            line, _, (vertical,) = bars[mode].lines
+            assert list(line.get_ydata()) == [rate]
+            (segment,) = vertical.get_segments()  # [[x, low], [x, high]]
+            wanted = (lo_1, 1.0) if rate == 1.0 else (0.0, hi_0)
+            assert tuple(segment[:, 1]) == pytest.approx(wanted, abs=1e-9), (ax.get_title(), mode)
 
 
 def test_wilson_refuses_impossible_counts() -> None:
