@@ -1,6 +1,7 @@
 """Campaign: seeds, draws, the results file (resume, torn lines), worker-count determinism, the
 Wilson table and the command line. Campaign runs here are short (40 s of flight) so that CI
-stays fast; the full campaign is a documented command (docs/campaigns.md)."""
+stays fast, but for two single runs flown to the end (one landing, one crash: about a second
+each); the full campaign is a documented command (docs/campaigns.md)."""
 
 from __future__ import annotations
 
@@ -21,10 +22,17 @@ from crosswind.sim.campaign import (
     build_scenario,
     read_results,
     run_campaign,
+    run_one,
     run_seed,
 )
 from crosswind.sim.campaign_options import parse_crosswinds, parse_parameters, parse_plant
-from crosswind.sim.campaign_summary import markdown_table, plot_rates, summarise, wilson
+from crosswind.sim.campaign_summary import (
+    csv_table,
+    markdown_table,
+    plot_rates,
+    summarise,
+    wilson,
+)
 
 SHORT_S = 40.0
 
@@ -266,6 +274,78 @@ def test_summary_counts_first_window_go_arounds_and_crashes() -> None:
     assert cell.mean_saturated_share == pytest.approx(0.1)
     lo, hi = wilson(2, 4)
     assert f"50 % [{100 * lo:.0f}, {100 * hi:.0f}]" in markdown_table([cell])
+
+
+def _stop(on_runway: bool) -> dict[str, Any]:
+    return {"time_s": 130.0, "along_m": 260.0, "right_m": -6.0 if on_runway else 31.0,
+            "on_runway": on_runway}
+
+
+def test_landed_is_a_stop_on_the_runway_without_a_crash() -> None:
+    recs = [_record("ll", "land", 0, False, 1.0) for _ in range(5)]
+    recs[0]["stop"] = _stop(True)  # the one good landing
+    recs[1]["stop"] = _stop(False)  # rolled off the side of the runway: stopped, not landed
+    recs[2]["stop"], recs[2]["crashed"] = _stop(True), True  # came to rest on it, crashed
+    recs[3]["stop"] = None  # still airborne at the end
+    # recs[4]: a record from before "stop" was written
+    (cell,) = summarise(recs)
+    assert (cell.landed.count, cell.crash.count, cell.runs) == (1, 1, 5)
+    head, _, row = markdown_table([cell]).splitlines()
+    col = dict(zip(head.split(" | "), row.split(" | "), strict=True))
+    assert col["landed and stopped"].startswith("20 % [")
+    assert col["crash"].startswith("20 % [")
+    head, row = csv_table([cell]).splitlines()
+    assert dict(zip(head.split(","), row.split(","), strict=True))["landed"] == "0.2000"
+
+
+def _fly_one(key: str, field: bool, **parameters: float) -> dict[str, Any]:
+    cond, mode, index = key.split("/")
+    spec = CampaignSpec(modes=(mode,), crosswinds_mps=(float(cond.split("x")[-1]),),
+                        runs=int(index) + 1, field=field, parameters=tuple(parameters.items()))
+    (task,) = [t for t in spec.tasks() if t.key == key]
+    return run_one(task)
+
+
+@pytest.fixture(scope="module")
+def landed_record() -> dict[str, Any]:
+    # x0/ll/0 (calm air, the full 210 s): lands and stops on the runway, ~1 s of wall time.
+    return _fly_one("x0/ll/0", field=False)
+
+
+@pytest.fixture(scope="module")
+def crashed_record() -> dict[str, Any]:
+    # field-x5.5/helix/16 with the tuned set but no balk: a wing-tip strike in the flare
+    # (test_tuned_landing.py flies the same draw).
+    return _fly_one("field-x5.5/helix/16", field=True, CW_VF_KLINE=0.5, CW_WIND_SRC=1,
+                    CW_FEAS_ENABLE=1, CW_ALT_LEAD=2.0, CW_BALK_ROLL=0.0)
+
+
+def test_a_run_that_lands_records_touchdown_and_stop_on_the_runway(
+        landed_record: dict[str, Any]) -> None:
+    r = landed_record
+    assert r["crashed"] is False and r["crash_reason"] is None
+    assert (r["decision"], r["end_reason"], r["final_phase"]) == ("land", "stopped", "stopped")
+    td, stop = r["touchdown"], r["stop"]
+    assert td["on_runway"] is True and stop["on_runway"] is True
+    assert 0.0 < td["along_m"] < stop["along_m"]  # rolled on along the runway after touchdown
+    assert td["time_s"] < stop["time_s"] < r["duration_s"]  # stopped before the time was up
+    assert r["airborne_s"] == pytest.approx(td["time_s"], abs=0.1)
+    (cell,) = summarise([r])
+    assert (cell.landed.count, cell.crash.count) == (1, 0)
+
+
+def test_a_run_that_crashes_records_the_crash_and_is_not_landed(
+        crashed_record: dict[str, Any]) -> None:
+    r = crashed_record
+    assert r["crashed"] is True and "wing-tip strike" in r["crash_reason"]
+    assert r["end_reason"] == "crash"
+    td, stop = r["touchdown"], r["stop"]
+    assert td is not None and stop is not None
+    assert stop["time_s"] == td["time_s"]  # the crash ends the run at ground contact
+    # It came to rest on the runway, yet a crash is not "landed and stopped".
+    assert stop["on_runway"] is True
+    (cell,) = summarise([r])
+    assert (cell.landed.count, cell.crash.count) == (0, 1)
 
 
 def test_command_line_runs_a_campaign_and_writes_table_csv_plot(
