@@ -99,6 +99,26 @@ def test_touchdown_and_stop_points_against_the_runway(pattern: LandingPattern) -
     assert r.max_bank_deg == pytest.approx(math.degrees(0.2))  # the ground row's 0.5 ignored
 
 
+def test_touchdown_short_of_the_threshold_and_stop_beside_the_runway_are_off_it(
+        pattern: LandingPattern) -> None:
+    rw = pattern.spec.runway
+    assert (rw.length_m, rw.width_m) == (300.0, 50.0)  # edges 25 m either side of the centre
+    f = _flight(pattern, [])
+    thr_n = rw.threshold_ne[0]
+    f.series["truth_n"][80], f.series["truth_e"][80] = thr_n - 15.0, 2.0  # 15 m short
+    f.series["truth_n"][100], f.series["truth_e"][100] = thr_n + 40.0, 30.0  # 5 m past the edge
+    r = build_report(f)
+    assert r.touchdown is not None and r.stop is not None
+    assert (r.touchdown.along_m, r.touchdown.right_m) == pytest.approx((-15.0, 2.0))
+    assert (r.stop.along_m, r.stop.right_m) == pytest.approx((40.0, 30.0))
+    assert not r.touchdown.on_runway and not r.stop.on_runway
+    text = format_text(r)
+    assert "touchdown at 8.0 s: -15.0 m past the threshold, +2.0 m right (OFF the runway)" in text
+    assert "stopped at 10.0 s: 40.0 m past the threshold, +30.0 m right (OFF the runway)" in text
+    doc = json.loads(to_json(r))
+    assert doc["touchdown"]["on_runway"] is False and doc["stop"]["on_runway"] is False
+
+
 def test_window_estimate_from_the_event_truth_from_the_record(pattern: LandingPattern) -> None:
     r = build_report(_flight(pattern, [_window(pattern, True, 3.0),
                                        _window(pattern, False, 3.5)]))
