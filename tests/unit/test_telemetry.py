@@ -71,6 +71,43 @@ def test_wind_from_the_west_blows_east() -> None:
     assert a.wind_ned == pytest.approx((0.0, 3.0, 0.0), abs=1e-9)
 
 
+@pytest.mark.parametrize("airspeed", [80.0, 90.0, 1e30, -0.5, -5.0])
+def test_airspeed_outside_0_to_80_is_rejected_and_the_last_good_value_kept(
+        airspeed: float) -> None:
+    a = _ready()  # 12.5 m/s
+    a.on_vfr_hud(M(airspeed=airspeed))
+    assert a.airspeed_mps == 12.5
+    assert a.rejected["airspeed implausible"] == 1
+    s = a.on_global_position_int(_gpi(1000, 0.0, 0.0, 580.0))
+    assert s is not None and s.airspeed_mps == 12.5  # steered on the last good value
+
+
+@pytest.mark.parametrize("airspeed", [0.0, 79.5])
+def test_airspeed_within_0_to_80_is_taken(airspeed: float) -> None:
+    a = _ready()
+    a.on_vfr_hud(M(airspeed=airspeed))
+    assert a.airspeed_mps == airspeed and not a.rejected
+
+
+@pytest.mark.parametrize(("direction", "speed"), [
+    (90.0, math.nan), (math.nan, 3.0), (90.0, math.inf), (math.inf, 3.0),
+    (90.0, 60.0), (90.0, 75.0), (90.0, -1.0),
+])
+def test_implausible_wind_leaves_the_last_wind_unchanged(direction: float, speed: float) -> None:
+    a = _ready()
+    a.on_wind(M(direction=direction, speed=speed, speed_z=0.0))
+    assert a.wind_ned is None  # none taken before any good WIND
+    a.on_wind(M(direction=270.0, speed=3.0, speed_z=0.0))
+    a.on_wind(M(direction=direction, speed=speed, speed_z=0.0))
+    assert a.wind_ned == pytest.approx((0.0, 3.0, 0.0), abs=1e-9)
+
+
+def test_wind_just_below_60_mps_is_taken() -> None:
+    a = _ready()
+    a.on_wind(M(direction=0.0, speed=59.5, speed_z=0.5))
+    assert a.wind_ned == pytest.approx((-59.5, 0.0, -0.5), abs=1e-9)  # from the north
+
+
 def _range(t_ms: int, cm: int, orientation: int = 25, quality: int = 0):
     return M(time_boot_ms=t_ms, min_distance=10, max_distance=2000, current_distance=cm,
              orientation=orientation, signal_quality=quality)
