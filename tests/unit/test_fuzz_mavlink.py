@@ -182,14 +182,21 @@ def test_noise_without_a_start_marker_is_counted_byte_for_byte(landing: EngagedL
 def test_any_float_in_vfr_hud_and_attitude_yields_finite_setpoints_only(
         shared_landing: EngagedLanding, airspeed: float, roll: float) -> None:
     land, f = shared_landing, shared_landing.f
+    a = f.daemon.assembler
+    before_airspeed, before_roll = a.airspeed_mps, a.roll_rad
     land.inject(autopilot_frame(f, dialect.MAVLink_vfr_hud_message(airspeed, 13.0, 0, 40,
                                                                    580.0, 0.0)))
     land.inject(autopilot_frame(f, dialect.MAVLink_attitude_message(0, roll, 0.0, roll, 0, 0,
                                                                     0)))
+    land.settle()  # delivered, before the plane's own VFR_HUD and ATTITUDE replace them
+    # Taken only within the telemetry's gates (airspeed finite and in [0, 80) m/s, attitude
+    # finite); otherwise the last good value stays. float32 draws cross the wire exactly.
+    plausible = math.isfinite(airspeed) and 0.0 <= airspeed < 80.0
+    assert a.airspeed_mps == (airspeed if plausible else before_airspeed)
+    assert a.roll_rad == (roll if math.isfinite(roll) else before_roll)
     land.fly(0.125)
     land.assert_healthy()
-    a = f.daemon.assembler
-    assert a.airspeed_mps is not None and math.isfinite(a.airspeed_mps)
+    assert a.airspeed_mps is not None and 0.0 <= a.airspeed_mps < 80.0
     assert math.isfinite(a.roll_rad) and math.isfinite(a.heading_rad)
 
 
