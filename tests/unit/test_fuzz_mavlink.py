@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import math
+import random
 import struct
 from collections.abc import Callable, Coroutine, Iterator
 from pathlib import Path
@@ -155,8 +156,16 @@ def test_random_bytes_between_telemetry_never_break_the_engaged_landing(
 
 def test_after_the_noise_telemetry_still_steers(shared_landing: EngagedLanding,
                                                  reliability: Any) -> None:
+    # After the hypothesis noise above when the module runs in order; its own seeded burst
+    # first either way, so that it also tests something run alone (a fresh shared_landing).
     land = shared_landing
-    assert land.codec.counters.rx_garbage_bytes > 0
+    rng = random.Random(6)
+    garbage = land.codec.counters.rx_garbage_bytes
+    for _ in range(20):
+        land.inject(rng.randbytes(rng.randint(1, 300)))
+        land.fly(0.125)
+    assert land.codec.counters.rx_garbage_bytes > garbage
+    land.assert_healthy()
     sent = len(land.f.plane.setpoints())
     land.fly(5.0)
     land.assert_healthy()
