@@ -186,6 +186,9 @@ def test_already_in_guided_at_start_replans_from_the_current_pose_under_replan(
         assert f.plane.mode_requests == []
         first = decisions(tmp_path)[0]
         assert first["phase"] == "entry" and first["leg"].startswith("entry")
+        # The logged pose is the airframe's (frozen in place), so the oracle below is fed it.
+        assert (first["n"], first["e"], first["h"]) == pytest.approx((150.0, 250.0, 50.0),
+                                                                     abs=1.0)
         # The oracle: a brand-new controller fed the same state gives the same course.
         loaded = f.daemon.landing
         fresh = LandingController(make_config(loaded.spec, loaded.limits))
