@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from crosswind.guidance.dubins import (
@@ -138,11 +138,17 @@ def test_arc_points_lie_on_their_circle_tangent_to_the_course(case: Case, frac: 
 
 @SETTINGS
 @given(cases())
+# A goal 1.4e-8 m ahead at R 500 m: its left circle is within LENGTH_TOL R (5e-8 m) of the
+# start's, so LSL is taken as one circle and the plan is 0 m long (it once failed here).
+@example((Pose2D(0.0, 0.0, 0.3), Pose2D(1.4e-8 * math.cos(0.3), 1.4e-8 * math.sin(0.3), 0.3),
+          500.0))
 def test_length_is_at_least_the_straight_line_distance(case: Case) -> None:
     start, end, r = case
     path = shortest_path(start, end, r)
     gap = math.hypot(end.north - start.north, end.east - start.east)
-    assert path.length >= gap - 1e-9 * (1.0 + gap)
+    # The planner's own slack scales with R: centre distances within 1e-10 R are one circle,
+    # lengths within 1e-9 R a tie (dubins_words); a fixed 1e-9 m is tighter than it is.
+    assert path.length >= gap - 1e-9 * (r + gap)
 
 
 @SETTINGS
