@@ -36,12 +36,22 @@ import pytest
 import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from crosswind.service.geodesy import LocalFrame
+
 REPO = Path(__file__).resolve().parents[2]
 HOME = "40.0,100.0,550"  # the landing file's origin: runway datum 550 m AMSL
 AIRBORNE = "-150,0,30,0,13"  # 150 m south of A, 30 m up, flying north at 13 m/s
 SPEEDUP = 8.0
 LOGS = pytest.StashKey[list[tuple[str, Path]]]()
 GUIDED, LOITER, AUTO, RTL = 15, 12, 10, 11
+#: The landing file the daemon flies (Rig.daemon); the plant's runway is the same rectangle
+#: (config/sitl/aircraft.yaml): threshold 150 m north of A, 300 m long along +X, 50 m wide.
+LANDING = yaml.safe_load((REPO / "config" / "landing" / "paper_table6.yaml").read_text())
+ORIGIN = LocalFrame(LANDING["origin"]["lat_deg"], LANDING["origin"]["lon_deg"],
+                    LANDING["origin"]["alt_amsl_m"])
+_RW = LANDING["runway"]
+RUNWAY_N = (_RW["threshold_north_m"], _RW["threshold_north_m"] + _RW["length_m"])
+RUNWAY_E, RUNWAY_HALF_WIDTH = _RW["threshold_east_m"], _RW["width_m"] / 2.0
 
 
 def tail(path: Path, lines: int = 150) -> str:
@@ -256,6 +266,53 @@ class Rig:
             gcs.close()
         for proc in reversed(self._procs):  # the daemon first: it hands back to a live plant
             proc.stop()
+
+
+def true_position(gcs: Gcs) -> tuple[float, float]:
+    """(north, east) of A of the aircraft's last SIMSTATE: the plant's truth, not the
+    autopilot's estimate."""
+    states = gcs.of_type("SIMSTATE")
+    assert states, "no SIMSTATE (the plant's truth) reached the GCS"
+    north, east, _ = ORIGIN.to_ned(states[-1].lat / 1e7, states[-1].lng / 1e7,
+                                   LANDING["origin"]["alt_amsl_m"])
+    return north, east
+
+
+def assert_not_crashed(gcs: Gcs, beats: int = 2, guard_s: float = 30.0) -> None:
+    """No heartbeat of the autopilot (component 1) said MAV_STATE_EMERGENCY: the plant's one
+    report of a crash (hard landing, wing-tip or tail strike, ground contact off the runway;
+    crosswind_sitl.endpoint_streams.heartbeat). The daemon cannot tell: it decides "landed
+    and stopped" on the autopilot's estimate, and a wreck on the runway is at rest too. A
+    crash is latched, so ``beats`` more heartbeats are awaited first: one sent after anything
+    that happened before this call."""
+    seen = len(gcs.of_type("HEARTBEAT", component=1))
+    wait_until(lambda: len(gcs.of_type("HEARTBEAT", component=1)) >= seen + beats,
+               f"{beats} more plant heartbeats", guard_s)
+    heartbeats = gcs.of_type("HEARTBEAT", component=1)
+    crashed = [m for m in heartbeats if m.system_status == mavlink2.MAV_STATE_EMERGENCY]
+    if crashed:
+        north, east = true_position(gcs)
+        raise AssertionError(
+            f"the plant reported a crash: {len(crashed)} of {len(heartbeats)} heartbeats with "
+            f"system_status MAV_STATE_EMERGENCY; the wreck is at N {north:.1f} m, "
+            f"E {east:+.1f} m of A")
+
+
+def assert_stopped_on_runway(gcs: Gcs, guard_s: float = 10.0) -> None:
+    """The aircraft at rest (VFR_HUD ground speed < 0.5 m/s) within the runway rectangle by
+    the plant's truth (SIMSTATE)."""
+    assert _RW["heading_deg"] == 0.0, "the stop check assumes a runway along +X (north)"
+
+    def at_rest() -> bool:
+        huds = gcs.of_type("VFR_HUD", component=1)
+        return bool(huds) and huds[-1].groundspeed < 0.5
+
+    wait_until(at_rest, "the aircraft at rest (VFR_HUD ground speed < 0.5 m/s)", guard_s)
+    north, east = true_position(gcs)
+    lo, hi = RUNWAY_N
+    assert lo <= north <= hi, f"stopped {north:.1f} m north of A (runway {lo:.0f}-{hi:.0f} m)"
+    assert abs(east - RUNWAY_E) <= RUNWAY_HALF_WIDTH, (
+        f"stopped {east:+.1f} m east of A (runway {2 * RUNWAY_HALF_WIDTH:.0f} m wide)")
 
 
 def tlog_messages(path: Path) -> list[Any]:

@@ -18,21 +18,21 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
 
 from crosswind.mavlink.params import ParamStore
-from crosswind.service.geodesy import LocalFrame
 
 from .conftest import (
     AUTO,
     GUIDED,
     LOITER,
-    REPO,
     RTL,
+    RUNWAY_N,
     DaemonProc,
     Gcs,
     Plant,
     Rig,
+    assert_not_crashed,
+    assert_stopped_on_runway,
     tail,
     tlog_messages,
     wait_until,
@@ -40,12 +40,6 @@ from .conftest import (
 
 pytestmark = pytest.mark.integration
 
-_LANDING = yaml.safe_load((REPO / "config" / "landing" / "paper_table6.yaml").read_text())
-_O, _RW = _LANDING["origin"], _LANDING["runway"]  # the file the daemon flies (conftest)
-ORIGIN = LocalFrame(_O["lat_deg"], _O["lon_deg"], _O["alt_amsl_m"])
-# Along +X (heading 0) from the threshold: N 150-450 m, E within 25 m of the centre line.
-RUNWAY_N = (_RW["threshold_north_m"], _RW["threshold_north_m"] + _RW["length_m"])
-RUNWAY_E, RUNWAY_HALF_WIDTH = _RW["threshold_east_m"], _RW["width_m"] / 2.0
 GUIDED_CHANGES = {43000, 43001, 43002}
 G_HEIGHT_M, G_AIRSPEED = 15.0, 11.0  # G: 565 m AMSL over a 550 m runway; 11 m/s
 
@@ -80,20 +74,16 @@ def test_ll_landing_in_crosswind_meets_the_window_at_g_and_stops_on_the_runway(
     assert window.endswith(": land"), f"{window} ({biases})"
     assert abs(lateral) <= 6.0 and abs(height) <= 4.0 and abs(airspeed) <= 3.0, biases
     wait_until(lambda: gcs.has_text("landed and stopped"), "the stop on the runway", 60.0)
-    assert _RW["heading_deg"] == 0.0, "the stop check assumes a runway along +X (north)"
     lo, hi = RUNWAY_N
     records = daemon.decisions()
     touchdown = next(r for r in records if r["phase"] == "taxi")  # the daemon's estimate
     assert lo <= touchdown["n"] <= hi, f"touched down {touchdown['n']:.1f} m north of A"
+    # "landed and stopped" is the daemon's word, from the autopilot's estimate: a wreck on
+    # the runway is landed and stopped too. The plant's heartbeats tell a crash.
+    assert_not_crashed(gcs)
     # The daemon declares the stop on its own (noisy) estimate below 0.5 m/s, so the aircraft
     # may still be rolling out the last decimetres: it must come to rest within a few seconds.
-    wait_until(lambda: gcs.of_type("VFR_HUD", component=1)[-1].groundspeed < 0.5,
-               "the aircraft at rest (VFR_HUD ground speed < 0.5 m/s)", 10.0)
-    last = gcs.of_type("SIMSTATE")[-1]  # the plant's truth
-    north, east, _ = ORIGIN.to_ned(last.lat / 1e7, last.lng / 1e7, _O["alt_amsl_m"])
-    assert lo <= north <= hi, f"stopped {north:.1f} m north of A (runway {lo:.0f}-{hi:.0f} m)"
-    assert abs(east - RUNWAY_E) <= RUNWAY_HALF_WIDTH, (
-        f"stopped {east:+.1f} m east of A (runway {2 * RUNWAY_HALF_WIDTH:.0f} m wide)")
+    assert_stopped_on_runway(gcs, 10.0)
     assert records[-1]["phase"] in ("taxi", "stopped")
 
 

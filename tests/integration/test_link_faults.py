@@ -18,7 +18,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from crosswind.mavlink.codec import MavCodec
 
-from .conftest import Rig, wait_until
+from .conftest import Rig, assert_not_crashed, assert_stopped_on_runway, wait_until
 from .faultproxy import Direction, Emission, FaultProxy, Faults, Impairer, rewrite_frames
 from .faults import GUIDED, LOITER, fly, window_record
 
@@ -239,6 +239,10 @@ def test_landing_meets_the_window_at_g_through_ten_percent_loss_and_100_ms_laten
     assert "window met at G" in event, f"{event} ({loss})"
     wait_until(lambda: "landed and stopped" in flight.daemon_log(), "the stop on the runway",
                90.0)
+    # The daemon's "landed and stopped" rests on the autopilot's estimate: the plant's
+    # heartbeats must not report a crash, and its truth must be at rest on the runway.
+    assert_not_crashed(flight.gcs)
+    assert_stopped_on_runway(flight.gcs, 10.0)
     reliability.record("link", "10 % loss + 100 ms one-way latency, both ways", "landed")
 
 

@@ -26,12 +26,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pytest
-import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from crosswind.service.geodesy import LocalFrame
-
-from .conftest import REPO, Rig, wait_until
+from .conftest import (
+    LANDING,
+    ORIGIN,
+    RUNWAY_E,
+    RUNWAY_HALF_WIDTH,
+    RUNWAY_N,
+    Rig,
+    assert_not_crashed,
+    wait_until,
+)
 from .faultproxy import Direction, Faults
 from .faults import FAST, GUIDED, LOITER, Flight, Injector, fly
 
@@ -41,11 +47,7 @@ if TYPE_CHECKING:
 FULL_RUN = os.environ.get("CROSSWIND_FULL") == "1"
 FULL, SHORT = 30, 3
 COMMAND = "CROSSWIND_FULL=1 .venv/bin/python -m pytest -q tests/integration/test_soak.py"
-ORIGIN = LocalFrame(40.0, 100.0, 550.0)
-_RUNWAY = yaml.safe_load((REPO / "config" / "landing" / "paper_table6.yaml").read_text())[
-    "runway"]  # along +X (heading 0) from its threshold: the landing file the daemon flies
-RUNWAY_N = (_RUNWAY["threshold_north_m"], _RUNWAY["threshold_north_m"] + _RUNWAY["length_m"])
-RUNWAY_E, RUNWAY_HALF_WIDTH = _RUNWAY["threshold_east_m"], _RUNWAY["width_m"] / 2.0
+_RUNWAY = LANDING["runway"]  # along +X (heading 0) from its threshold (conftest)
 FLYING = {"landed", "went around"}
 
 
@@ -165,6 +167,9 @@ def fly_one(rig: Rig, request: pytest.FixtureRequest, seed: int,
     assert flight.gcs.of_type("GLOBAL_POSITION_INT", component=1)  # the check had data
     track = ground_track(flight)
     assert off_runway(track) == []
+    # Whatever the outcome: the daemon's "landed and stopped" rests on the autopilot's
+    # estimate, and so does the track above; the plant's heartbeats tell a crash.
+    assert_not_crashed(flight.gcs)
     assert flight.daemon.stop() == 0
     overrun = max((n - RUNWAY_N[1] for n, _ in track), default=0.0)
     return result, overrun
