@@ -178,7 +178,9 @@ def _expected_defaults(rig: Rig) -> dict[str, float]:
 
 
 def test_gcs_lists_reads_and_sets_crosswind_parameters_via_the_autopilot(rig: Rig) -> None:
-    async def run() -> tuple[dict[str, float], float, float]:
+    from mavsdk.plugins.param import ParamError, ParamResult
+
+    async def run() -> tuple[dict[str, float], float, float, Any]:
         async with Gcs(rig.tcp_port) as prm:
             listed = await _guard(prm.get_all_params())
             values = {p.name: p.value for p in listed.float_params}
@@ -187,12 +189,13 @@ def test_gcs_lists_reads_and_sets_crosswind_parameters_via_the_autopilot(rig: Ri
             await _guard(prm.set_param_float("CW_WIN_LAT", 7.5))
             after = await _guard(prm.get_param_float("CW_WIN_LAT"))
             # The autopilot's parameters are not served by 191: a name only the plant has.
-            from mavsdk.plugins.param import ParamError
-            with pytest.raises(ParamError):
+            with pytest.raises(ParamError) as unknown:
                 await _guard(prm.get_param_float("NAVL1_PERIOD"))
-            return values, window, after
+            return values, window, after, unknown.value.result
 
-    values, window, after = asyncio.run(run())
+    values, window, after, unknown = asyncio.run(run())
+    # 191's answer (PARAM_ERROR DOES_NOT_EXIST), not a timeout or a lost connection.
+    assert unknown == ParamResult.DOES_NOT_EXIST
     # The whole schema and nothing else, at the defaults of the configuration files
     # (paper_table6.yaml: lateral window 6 m; aircraft.yaml: bank 20 deg).
     assert values == _expected_defaults(rig)
@@ -205,19 +208,20 @@ def test_gcs_lists_reads_and_sets_crosswind_parameters_via_the_autopilot(rig: Ri
 def test_out_of_range_set_is_refused_and_the_old_value_stays(rig: Rig) -> None:
     from mavsdk.plugins.param import ParamError, ParamResult
 
-    async def run() -> tuple[Any, float, float, list[str]]:
+    async def run() -> tuple[Any, Any, float, float, list[str]]:
         gcs = Gcs(rig.tcp_port)
         async with gcs as prm:
             with pytest.raises(ParamError) as refused:
                 await _guard(prm.set_param_float("CW_BANK_MAX", 99.0))  # range 5 .. 45 deg
             bank = await _guard(prm.get_param_float("CW_BANK_MAX"))
-            with pytest.raises(ParamError):
+            with pytest.raises(ParamError) as unknown:
                 await _guard(prm.set_param_float("CW_NO_SUCH", 1.0))
             timeout = await _guard(prm.get_param_float("CW_TLM_TIMEOUT"))
-            return refused.value.result, bank, timeout, gcs.log
+            return refused.value.result, unknown.value.result, bank, timeout, gcs.log
 
-    result, bank, timeout, log = asyncio.run(run())
+    result, unknown, bank, timeout, log = asyncio.run(run())
     assert result == ParamResult.VALUE_OUT_OF_RANGE  # from the server's PARAM_ERROR
+    assert unknown == ParamResult.DOES_NOT_EXIST  # ditto: not a timeout
     # The refusal completed the set at once: no retransmitted PARAM_SET, whose late answer
     # would fail the next get of the same name (params.ParamServer._report).
     assert not [line for line in log if "sending again" in line], log
