@@ -18,6 +18,8 @@ from crosswind_sitl.endpoint_params import ParamEntry
 from crosswind_sitl.geodesy import Home
 from crosswind_sitl.types import EstimatedState, TruthState
 
+_SEVERITY_CRITICAL = 2  # MAV_SEVERITY_CRITICAL (this module speaks no MAVLink itself)
+
 
 class SimulatorLike(Protocol):
     """What the endpoint needs from ``crosswind_sitl.simulator.Simulator`` (duck-typed)."""
@@ -63,6 +65,7 @@ class PlantView:
         self.sim = sim
         self.physics_dt_s = physics_dt_s
         self._elevator_max_rad = elevator_max_rad
+        self._crash_told = False
 
     # --- state -----------------------------------------------------------------------------
     @property
@@ -128,11 +131,17 @@ class PlantView:
     # --- events ----------------------------------------------------------------------------
     def drain_statustext(self) -> list[tuple[int, str]]:
         """Autopilot messages since the last call (the list is drained, per the contract)."""
+        out: list[tuple[int, str]] = []
+        truth = self.sim.truth
+        if truth.crashed and not self._crash_told:
+            # what the heartbeat's EMERGENCY alone cannot say: why, for a ground station or test
+            self._crash_told = True
+            out.append((_SEVERITY_CRITICAL,
+                        f"SIM: crashed: {truth.crash_reason or 'no reason given'}"))
         queue = getattr(self.sim.autopilot, "statustext", None)
-        if not queue:
-            return []
-        out = [(int(sev), str(text)) for sev, text in queue]
-        queue.clear()
+        if queue:
+            out += [(int(sev), str(text)) for sev, text in queue]
+            queue.clear()
         return out
 
     def drain_reached(self) -> list[int]:

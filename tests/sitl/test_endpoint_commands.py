@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -100,6 +101,20 @@ def test_autopilot_statustext_is_drained_and_broadcast() -> None:
         texts = peer.take("STATUSTEXT")
         assert [(t.severity, t.text) for t in texts] == [(M.MAV_SEVERITY_INFO, "Mode GUIDED")]
     assert sim.autopilot.statustext == []
+
+
+def test_a_crash_is_announced_once_with_its_reason() -> None:
+    # the heartbeat's MAV_STATE_EMERGENCY says that, the STATUSTEXT says why (and where it
+    # lands in a ground station's or a failing test's log)
+    ep, sim = make_endpoint()
+    gcs = Peer(ep, "gcs")
+    run_steps(ep, sim, 2)
+    assert gcs.take("STATUSTEXT") == []
+    sim.truth = replace(sim.truth, crashed=True, crash_reason="tip strike, roll 5.3 deg")
+    run_steps(ep, sim, 5)
+    texts = gcs.take("STATUSTEXT")
+    assert [(t.severity, t.text) for t in texts] == [
+        (M.MAV_SEVERITY_CRITICAL, "SIM: crashed: tip strike, roll 5.3 deg")]
 
 
 def test_long_statustext_is_sent_in_50_character_chunks() -> None:
