@@ -89,17 +89,20 @@ def test_airspeed_within_0_to_80_is_taken(airspeed: float) -> None:
     assert a.airspeed_mps == airspeed and not a.rejected
 
 
-@pytest.mark.parametrize(("direction", "speed"), [
-    (90.0, math.nan), (math.nan, 3.0), (90.0, math.inf), (math.inf, 3.0),
-    (90.0, 60.0), (90.0, 75.0), (90.0, -1.0),
+@pytest.mark.parametrize(("direction", "speed", "speed_z"), [
+    (90.0, math.nan, 0.0), (math.nan, 3.0, 0.0), (90.0, math.inf, 0.0), (math.inf, 3.0, 0.0),
+    (90.0, 60.0, 0.0), (90.0, 75.0, 0.0), (90.0, -1.0, 0.0),
+    (90.0, 3.0, math.nan), (90.0, 3.0, 70.0),
 ])
-def test_implausible_wind_leaves_the_last_wind_unchanged(direction: float, speed: float) -> None:
+def test_implausible_wind_leaves_the_last_wind_unchanged_and_is_counted(
+        direction: float, speed: float, speed_z: float) -> None:
     a = _ready()
-    a.on_wind(M(direction=direction, speed=speed, speed_z=0.0))
+    a.on_wind(M(direction=direction, speed=speed, speed_z=speed_z))
     assert a.wind_ned is None  # none taken before any good WIND
     a.on_wind(M(direction=270.0, speed=3.0, speed_z=0.0))
-    a.on_wind(M(direction=direction, speed=speed, speed_z=0.0))
+    a.on_wind(M(direction=direction, speed=speed, speed_z=speed_z))
     assert a.wind_ned == pytest.approx((0.0, 3.0, 0.0), abs=1e-9)
+    assert a.rejected["wind implausible"] == 2
 
 
 def test_wind_just_below_60_mps_is_taken() -> None:

@@ -80,10 +80,13 @@ class TelemetryAssembler:
 
     def on_wind(self, msg: Any) -> None:
         """ArduPilot WIND: direction the wind comes FROM (deg), speed m/s, speed_z."""
-        d, s = float(msg.direction), float(msg.speed)
-        if math.isfinite(d) and math.isfinite(s) and 0.0 <= s < 60.0:
-            to = math.radians(d) + math.pi
-            self.wind_ned = (s * math.cos(to), s * math.sin(to), -float(msg.speed_z))
+        d, s, z = float(msg.direction), float(msg.speed), float(msg.speed_z)
+        if not (math.isfinite(d) and math.isfinite(s) and math.isfinite(z)
+                and 0.0 <= s < 60.0 and abs(z) < 60.0):
+            self._reject("wind implausible")
+            return
+        to = math.radians(d) + math.pi
+        self.wind_ned = (s * math.cos(to), s * math.sin(to), -z)
 
     def on_distance_sensor(self, msg: Any) -> None:
         """DISTANCE_SENSOR (cm): only a downward sensor; a reading outside its own
