@@ -21,7 +21,8 @@ import yaml
 
 from crosswind.guidance.controller import LandingController, make_config
 from crosswind.guidance.landing.pattern import PatternMode, build_pattern
-from crosswind.guidance.landing.spec import AircraftLimits, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits
+from crosswind.guidance.landing.spec_mapping import spec_from_mapping
 from crosswind.guidance.state import AircraftState
 from crosswind.guidance.wind import WindEstimate, WindSource
 from crosswind.service.param_schema import wind_features

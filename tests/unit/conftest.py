@@ -7,7 +7,8 @@ import pathlib
 import pytest
 import yaml
 
-from crosswind.guidance.landing.spec import LandingSpec, spec_from_mapping
+from crosswind.guidance.landing.spec import LandingSpec
+from crosswind.guidance.landing.spec_mapping import spec_from_mapping
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

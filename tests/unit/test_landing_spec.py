@@ -17,11 +17,13 @@ from crosswind.guidance.landing.spec import (
     FlareSpec,
     SpecError,
     WindowLimits,
+    runway_to_ned,
+    spec_from_runway,
+)
+from crosswind.guidance.landing.spec_mapping import (
     limits_from_mapping,
     options_from_mapping,
-    runway_to_ned,
     spec_from_mapping,
-    spec_from_runway,
     unknown_fields,
 )
 

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from crosswind.guidance.controller import WindFeatures
-from crosswind.guidance.landing.spec import AircraftLimits, spec_from_mapping
+from crosswind.guidance.landing.spec import AircraftLimits
+from crosswind.guidance.landing.spec_mapping import spec_from_mapping
 from crosswind.service import param_schema as ps
 from crosswind.service.config import PolicyConfig
 

@@ -23,13 +23,15 @@ import yaml
 
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.spec import (
-    LANDING_FIELDS,
     AircraftLimits,
     LandingSpec,
+    spec_from_runway,
+)
+from crosswind.guidance.landing.spec_mapping import (
+    LANDING_FIELDS,
     limits_from_mapping,
     options_from_mapping,
     spec_from_mapping,
-    spec_from_runway,
     unknown_fields,
 )
 from crosswind.service.geodesy import GeodesyError, LocalFrame

@@ -27,9 +27,9 @@ from crosswind.guidance.landing.spec import (
     AircraftLimits,
     LandingSpec,
     SpecError,
-    spec_from_mapping,
     spec_from_runway,
 )
+from crosswind.guidance.landing.spec_mapping import spec_from_mapping
 
 __all__ = [
     "AircraftLimits",
