@@ -197,15 +197,10 @@ class Daemon:
             )
         except ParamStoreError as exc:  # nothing sent yet: exit 2 like a bad config file
             raise ConfigError([str(exc)]) from None
-        # A CW_ENABLE 0 set before a restart still holds: passive until it is set to 1.
-        enabled = self.values["CW_ENABLE"] >= 0.5
+        enabled, self._startup_warnings = ps.startup_state(
+            self.values, self.params.load_warnings, cfg.state_dir)
         self.engagement = dataclasses.replace(self.engagement, enabled=enabled)
-        # for the ground station: without the state directory, which the log names
-        self._startup_warnings = [f"crosswind: {w.replace(f'{cfg.state_dir}/', '')}"
-                                  for w in self.params.load_warnings]
         if not enabled:
-            self._startup_warnings.append("crosswind: CW_ENABLE is 0 (stored): it will not "
-                                          "engage until CW_ENABLE is set to 1")
             log.warning("%s", self._startup_warnings[-1])
         await session.start()
 

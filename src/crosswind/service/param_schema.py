@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from crosswind.guidance.controller import LandingController, WindFeatures, make_config
 from crosswind.guidance.follow import VFGains
@@ -298,3 +299,17 @@ def wind_for(settings: LandingSettings, tracker: WindTracker) -> WindEstimate | 
     if settings.wind_source == "none":
         return None
     return tracker.current(use_autopilot=settings.wind_source == "autopilot")
+
+
+def startup_state(values: Mapping[str, float], load_warnings: Sequence[str],
+                  state_dir: Path) -> tuple[bool, list[str]]:
+    """After a (re)start: whether crosswind may engage (a CW_ENABLE 0 stored before the restart
+    still holds) and the STATUSTEXTs that tell the ground station what the store held, short
+    of the state directory the log names."""
+    enabled = values["CW_ENABLE"] >= 0.5
+    texts = [f"crosswind: {w.replace(f'{state_dir}/', '')}" for w in load_warnings]
+    if not enabled:
+        texts.append("crosswind: CW_ENABLE is 0 (stored): it will not engage until CW_ENABLE "
+                     "is set to 1")
+    return enabled, texts
+
