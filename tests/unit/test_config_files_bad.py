@@ -81,6 +81,10 @@ SHAPE_CASES: list[tuple[str, dict[str, Any], str]] = [
      "runway: required field is missing"),
     ("geodetic, a waypoint a number", _with(GEODETIC, waypoints={"A": 3}),
      "waypoints.A: must be a mapping, got 3"),
+    ("runway frame, name a list", _with(RUNWAY, name=["a", "b"]),
+     "name: must be a non-empty string, got ['a', 'b']"),
+    ("local frame, name a mapping", _with(TABLE6_DATA, name={"a": 1}),
+     "name: must be a non-empty string, got {'a': 1}"),
 ]
 
 
@@ -195,6 +199,7 @@ AIRCRAFT_CASES: list[tuple[str, dict[str, Any], str]] = [
      f"max_bank_dg: unknown field, got 45.0 (known: {AIRCRAFT_KEYS})"),
     ("informational airspeed not a number", _aircraft(cruise_airspeed_mps="fast"),
      "cruise_airspeed_mps: must be finite, got 'fast'"),
+    ("name a list", _aircraft(name=["wing"]), "name: must be a non-empty string, got ['wing']"),
 ]
 
 

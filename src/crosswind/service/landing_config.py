@@ -30,6 +30,7 @@ from crosswind.guidance.landing.spec import (
 from crosswind.guidance.landing.spec_mapping import (
     LANDING_FIELDS,
     limits_from_mapping,
+    name_of,
     options_from_mapping,
     spec_from_mapping,
     unknown_fields,
@@ -154,7 +155,7 @@ def _from_runway(data: Mapping[str, Any]) -> LandingSpec:
         (n, e), math.radians(_num(rw, "runway.heading_deg")),
         length_m=_num(rw, "runway.length_m"), width_m=_num(rw, "runway.width_m"),
         runway_alt_amsl_m=_num(rw, "runway.alt_amsl_m"), side=1 if side == "right" else -1,
-        name=str(data.get("name", "runway-pattern")), window=window, flare=flare,
+        name=name_of(data, "runway-pattern"), window=window, flare=flare,
         max_attempts=attempts,
     )
 

@@ -124,7 +124,7 @@ def spec_from_mapping(data: Mapping[str, object]) -> LandingSpec:
         waypoints.append(Waypoint(name, (_num(w, p, "north_m"), _num(w, p, "east_m"),
                                          -(alt - runway_alt)), _num(w, p, "airspeed_mps")))
     window, flare, attempts = options_from_mapping(data)
-    return LandingSpec(name=str(data.get("name", "landing")), waypoints=tuple(waypoints),
+    return LandingSpec(name=name_of(data, "landing"), waypoints=tuple(waypoints),
                        runway=runway, runway_alt_amsl_m=runway_alt, window=window, flare=flare,
                        max_attempts=attempts)
 
@@ -146,6 +146,15 @@ def options_from_mapping(data: Mapping[str, object]) -> tuple[WindowLimits, Flar
             attempts)
 
 
+def name_of(data: Mapping[str, object], default: str) -> str:
+    """The file's ``name:``, a string (shown in reports and plots): a list or a mapping
+    there is a slip, not a name."""
+    name = data.get("name", default)
+    if not isinstance(name, str | int | float) or isinstance(name, bool) or name == "":
+        raise SpecError(f"name: must be a non-empty string, got {name!r}")
+    return str(name)
+
+
 def limits_from_mapping(data: Mapping[str, object]) -> AircraftLimits:
     """AircraftLimits from the structure of config/aircraft.yaml (degrees there, radians here);
     every unknown key is reported at once, one line each."""
@@ -155,6 +164,7 @@ def limits_from_mapping(data: Mapping[str, object]) -> AircraftLimits:
     for key in ("cruise_airspeed_mps", "approach_airspeed_mps"):
         if key in data:
             _num(data, "", key)
+    name_of(data, "aircraft")  # informational, but a list there is a slip all the same
     d = AircraftLimits()
     return AircraftLimits(
         airspeed_min_mps=_num(data, "", "airspeed_min_mps", d.airspeed_min_mps),
