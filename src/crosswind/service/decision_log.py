@@ -4,16 +4,21 @@ A flight-test engineer's record of what the guidance saw and asked for (docs/ope
 section 8): the state it was given, the setpoints, the errors, how many commands went out and
 the events. The update that ends an engagement (stopped, hand-back) is the last line; it sends
 nothing. Line-buffered, so a reader (the demo, ``jq``, ``tail -f``) sees whole records as they
-are written and a crash loses at most the line being written.
+are written and a crash loses at most the line being written. Best effort: an OSError (a full
+disk) disables the log with one error and never reaches the guidance update that wrote.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 from pathlib import Path
 from typing import Any, TextIO
 
 from crosswind.guidance.controller import ControllerOutput
+
+log = logging.getLogger("crosswind.decision_log")
 
 GLOB = "decisions-*.jsonl"
 """The log files of a state directory's logs/ (one per daemon start, named by its time)."""
@@ -47,14 +52,25 @@ class DecisionLog:
         self._file: TextIO | None = path.open("a", buffering=1)
 
     def write(self, state: Any, out: ControllerOutput, sent: int) -> None:
-        if self._file is not None:
+        if self._file is None:
+            return
+        try:
             self._file.write(json.dumps(decision_record(state, out, sent)) + "\n")
+        except OSError as exc:
+            log.error("decision log %s stopped: %s (guidance carries on without it)",
+                      self.path, exc)
+            file, self._file = self._file, None
+            with contextlib.suppress(OSError):
+                file.close()
 
     def close(self) -> None:
         """Idempotent: the daemon's one cleanup may run after an earlier close."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        file, self._file = self._file, None
+        if file is not None:
+            try:
+                file.close()
+            except OSError as exc:
+                log.error("decision log %s: closing it failed: %s", self.path, exc)
 
 
 __all__ = ["GLOB", "DecisionLog", "decision_record", "log_path"]

@@ -2,17 +2,23 @@
 
 Each record is an 8-byte big-endian timestamp in microseconds since the epoch followed by one
 whole MAVLink packet. Received packets come from the session's dispatch (one message each, so
-records stay aligned even on a byte-stream transport); sent packets from the transport wrapper.
+records stay aligned even on a byte-stream transport); sent packets from the transport wrapper,
+after they went out. The log is best effort: an OSError (a full disk) disables it with one error
+and never reaches the uplink or the guidance that called (a log must not silence the vehicle).
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import struct
 import time
 from pathlib import Path
 from typing import Any, BinaryIO
 
 from crosswind.mavlink.transport import Receiver, Transport
+
+log = logging.getLogger("crosswind.tlog")
 
 
 class TlogWriter:
@@ -25,7 +31,18 @@ class TlogWriter:
     def write(self, packet: bytes) -> None:
         if self._file is None or not packet:
             return
-        self._file.write(struct.pack(">Q", int(self._clock() * 1e6)) + packet)
+        try:
+            self._file.write(struct.pack(">Q", int(self._clock() * 1e6)) + packet)
+        except OSError as exc:
+            self._stop(exc)
+
+    def _stop(self, exc: OSError) -> None:
+        """Disable the log after a write failed: one error, the file dropped."""
+        log.error("tlog %s stopped: %s (the link carries on without it)", self.path, exc)
+        file, self._file = self._file, None
+        if file is not None:
+            with contextlib.suppress(OSError):
+                file.close()
 
     def on_message(self, msg: Any) -> None:
         """Session subscriber ("*"): log a received message's original bytes."""
@@ -35,16 +52,22 @@ class TlogWriter:
 
     def flush(self) -> None:
         if self._file is not None:
-            self._file.flush()
+            try:
+                self._file.flush()
+            except OSError as exc:
+                self._stop(exc)
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        file, self._file = self._file, None
+        if file is not None:
+            try:
+                file.close()
+            except OSError as exc:
+                log.error("tlog %s: closing it failed: %s", self.path, exc)
 
 
 class TlogTransport:
-    """Wraps a transport so every packet we send is also written to the tlog."""
+    """Wraps a transport so every packet we send is also written to the tlog, once sent."""
 
     def __init__(self, inner: Transport, writer: TlogWriter) -> None:
         self._inner = inner
@@ -54,8 +77,8 @@ class TlogTransport:
         self._inner.set_receiver(receiver)
 
     async def send(self, data: bytes) -> None:
-        self._writer.write(data)
         await self._inner.send(data)
+        self._writer.write(data)
 
     async def close(self) -> None:
         await self._inner.close()
