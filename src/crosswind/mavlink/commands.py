@@ -2,7 +2,10 @@
 
 Rules followed (MAVLink command protocol; ArduPilot GCS_MAVLink):
 - one command of a given id in flight at a time (a per-id lock); the ACK is matched by command
-  id and by its source being the target autopilot;
+  id, by its source being the target autopilot and by its target being us, system AND
+  component (0 accepted: older firmware leaves it unset). ArduPilot addresses every ACK to the
+  sender; by default we share the autopilot's system id, so an ACK for another onboard
+  component (MAVROS at 1/240, say) differs from ours only in target_component;
 - a retry of COMMAND_LONG increments `confirmation` so the receiver can tell a resend from a
   new command; COMMAND_INT has no such field and is resent unchanged;
 - MAV_RESULT_IN_PROGRESS is not final: keep waiting (without resending) for the final ACK.
@@ -59,6 +62,9 @@ class CommandLink(Protocol):
 
     @property
     def system_id(self) -> int: ...
+
+    @property
+    def component_id(self) -> int: ...
 
     async def send(self, msg: MavMessage) -> None: ...
 
@@ -120,8 +126,10 @@ class CommandSender:
         target = self._link.target
         if target is None or (msg.get_srcSystem(), msg.get_srcComponent()) != target:
             return
-        # Older firmware leaves target_system 0; newer fills in the requester.
+        # Older firmware leaves the target 0; newer fills in the requester's ids.
         if msg.target_system not in (0, self._link.system_id):
+            return
+        if msg.target_component not in (0, self._link.component_id):
             return
         result = CommandResult.from_ack(msg.result)
         fut = self._pending.get(msg.command)

@@ -110,6 +110,38 @@ def test_ack_from_another_system_or_for_another_command_is_ignored() -> None:
     run(scenario)
 
 
+MODE = dialect.MAV_CMD_DO_SET_MODE
+OTHER_COMPONENT = 240  # e.g. MAVROS on the same companion, sharing the autopilot's system id
+
+
+def test_ack_addressed_to_another_component_of_our_system_is_not_ours() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        assert session.component_id == 191
+        pending = asyncio.ensure_future(session.commands.send_command_long(MODE, 1.0, 10.0,
+                                                                           retries=0))
+        await asyncio.sleep(0)
+        autopilot.say(dialect.MAVLink_command_ack_message(MODE, 0, 0, 0, 1, OTHER_COMPONENT))
+        assert await pending is CommandResult.TIMEOUT
+        await session.close()
+
+    run(scenario)
+
+
+def test_refusal_addressed_to_another_component_is_not_counted_as_ours() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        await session.commands.send_command_int_nowait(HEADING, 0.0, 90.0, 5.0)
+        ack, failed = dialect.MAVLink_command_ack_message, dialect.MAV_RESULT_FAILED
+        autopilot.say(ack(HEADING, failed, 0, 0, 1, OTHER_COMPONENT))
+        assert session.commands.refusals == 0
+        autopilot.say(ack(HEADING, failed, 0, 0, 0, 0))
+        assert session.commands.refusals == 1  # older firmware: target left 0, still ours
+        await session.close()
+
+    run(scenario)
+
+
 def test_command_int_carries_frame_and_scaled_position() -> None:
     async def scenario() -> None:
         session, autopilot = connected()
