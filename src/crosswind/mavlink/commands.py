@@ -8,7 +8,10 @@ Rules followed (MAVLink command protocol; ArduPilot GCS_MAVLink):
   component (MAVROS at 1/240, say) differs from ours only in target_component;
 - a retry of COMMAND_LONG increments `confirmation` so the receiver can tell a resend from a
   new command; COMMAND_INT has no such field and is resent unchanged;
-- MAV_RESULT_IN_PROGRESS is not final: keep waiting (without resending) for the final ACK.
+- MAV_RESULT_IN_PROGRESS is not final: keep waiting (without resending) for the final ACK;
+- a waited call listens only once its first attempt is sent, so the late ACK of a call that
+  timed out, arriving before then, is dropped instead of answering the next call. COMMAND_ACK
+  carries no sequence number: one arriving after that send cannot be told from the answer.
 The fire-and-forget mode is for high-rate setpoints (GUIDED_CHANGE_HEADING etc.): no waiting,
 but ACKs that come back are still counted, so refusals are visible.
 """
@@ -237,8 +240,10 @@ class CommandSender:
             try:
                 for attempt in range(tries):
                     fut: asyncio.Future[CommandResult] = loop.create_future()
-                    self._pending[command] = fut
+                    if attempt:  # a late ACK of this call's earlier attempt answers it
+                        self._pending[command] = fut
                     await self._link.send(build(attempt))
+                    self._pending[command] = fut  # first attempt: only ACKs after its send
                     try:
                         result = await asyncio.wait_for(fut, wait)
                     except TimeoutError:

@@ -142,6 +142,29 @@ def test_refusal_addressed_to_another_component_is_not_counted_as_ours() -> None
     run(scenario)
 
 
+def test_late_ack_of_a_timed_out_call_does_not_answer_the_next_call() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        transport = autopilot.transport
+        assert await session.commands.send_command_long(MODE, 1.0, 10.0, retries=0) is (
+            CommandResult.TIMEOUT)
+        autopilot.command_results[MODE] = [dialect.MAV_RESULT_ACCEPTED]
+        send = transport.send
+
+        async def slow_send(data: bytes) -> None:
+            # the first call's FAILED arrives while the next call's packet is being written
+            autopilot.say(dialect.MAVLink_command_ack_message(MODE, 4, 0, 0, 1, 191))
+            await asyncio.sleep(0)
+            await send(data)
+
+        transport.send = slow_send  # type: ignore[method-assign]
+        result = await session.commands.send_command_long(MODE, 1.0, 11.0, retries=0)
+        assert result is CommandResult.ACCEPTED
+        await session.close()
+
+    run(scenario)
+
+
 def test_command_int_carries_frame_and_scaled_position() -> None:
     async def scenario() -> None:
         session, autopilot = connected()
