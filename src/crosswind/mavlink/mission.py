@@ -3,7 +3,9 @@
 Download (mavlink.io mission protocol, as ArduPilot's GCS_MAVLink answers it):
 MISSION_REQUEST_LIST -> MISSION_COUNT -> for each seq MISSION_REQUEST_INT -> MISSION_ITEM_INT
 -> finally MISSION_ACK(ACCEPTED). A request that is not answered within `timeout` is resent, at
-most `retries` times; an item with another seq is ignored (a late duplicate). A MISSION_ACK
+most `retries` times; an item with another seq is ignored (a late duplicate). Only replies
+addressed to us count (target system and component ours, or 0): ArduPilot addresses every reply
+to the requester, and a link may fan them out to a GCS as well (MAVProxy --out). A MISSION_ACK
 with an error instead of the count ends the transfer with MissionError. In ArduPilot, seq 0 is
 the home position.
 """
@@ -127,6 +129,12 @@ class MissionLink(Protocol):
     @property
     def target(self) -> tuple[int, int] | None: ...
 
+    @property
+    def system_id(self) -> int: ...
+
+    @property
+    def component_id(self) -> int: ...
+
     async def send(self, msg: MavMessage) -> None: ...
 
     def subscribe(
@@ -158,9 +166,12 @@ class MissionClient:
             inbox: asyncio.Queue[MavMessage] = asyncio.Queue()
 
             def collect(msg: MavMessage) -> None:
-                if (msg.get_srcSystem(), msg.get_srcComponent()) == target and getattr(
-                    msg, "mission_type", 0
-                ) == mission_type:
+                if (
+                    (msg.get_srcSystem(), msg.get_srcComponent()) == target
+                    and msg.target_system in (0, self._link.system_id)
+                    and msg.target_component in (0, self._link.component_id)
+                    and getattr(msg, "mission_type", 0) == mission_type
+                ):
                     inbox.put_nowait(msg)
 
             unsubscribe = [

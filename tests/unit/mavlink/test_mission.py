@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Awaitable, Callable
+from typing import Any
 
 import pytest
 
@@ -107,6 +108,73 @@ def test_empty_mission_is_acknowledged_immediately() -> None:
         assert await MissionClient(session).download() == []
         assert autopilot.of_type("MISSION_REQUEST_INT") == []
         assert len(autopilot.of_type("MISSION_ACK")) == 1
+        await session.close()
+
+    run(scenario)
+
+
+GCS = (255, 190)  # another client on a link that fans the autopilot's replies out to it
+
+
+def answering(autopilot: FakeAutopilot, answer: Callable[[Any], Any]) -> list[str]:
+    """Route the fake's replies through ``answer(msg)``: it returns a reply, None to stay
+    silent, or ``DEFAULT`` for the fake's own. Returns the log of request kinds seen."""
+    seen: list[str] = []
+    default = autopilot._answer
+
+    def wrapped(msg: Any) -> Any:
+        seen.append(msg.get_type())
+        reply = answer(msg)
+        return default(msg) if reply is DEFAULT else reply
+
+    autopilot._answer = wrapped  # type: ignore[method-assign]
+    return seen
+
+
+DEFAULT = object()
+
+
+def later(autopilot: FakeAutopilot, msg: Any) -> None:
+    asyncio.get_running_loop().call_soon(autopilot.say, msg)
+
+
+def test_replies_addressed_to_another_client_are_not_ours() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+
+        def answer(msg: Any) -> Any:
+            if msg.get_type() == "MISSION_REQUEST_INT" and msg.seq == 1:
+                # the GCS's transfer failed: its error ACK must not end ours
+                later(autopilot, dialect.MAVLink_mission_ack_message(
+                    *GCS, dialect.MAV_MISSION_INVALID_SEQUENCE, 0))
+            if msg.get_type() == "MISSION_REQUEST_INT" and msg.seq == 2 and not resent:
+                resent.append(True)  # our request is lost; the GCS's seq 2 comes back
+                later(autopilot, MissionItem(2, REL, WAYPOINT, x=10.0, y=20.0,
+                                             z=999.0).to_mission_item_int(*GCS))
+                return None
+            return DEFAULT
+
+        resent: list[bool] = []
+        answering(autopilot, answer)
+        client = MissionClient(session, timeout=0.05, retries=1)
+        assert await client.download() == MISSION
+        assert [m.seq for m in autopilot.of_type("MISSION_REQUEST_INT")] == [0, 1, 2, 2, 3, 4, 5]
+        await session.close()
+
+    run(scenario)
+
+
+def test_count_addressed_to_another_client_is_not_ours() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+
+        def answer(msg: Any) -> Any:
+            if msg.get_type() == "MISSION_REQUEST_LIST" and not autopilot.of_type("MISSION_ACK"):
+                later(autopilot, dialect.MAVLink_mission_count_message(*GCS, 2, 0))
+            return DEFAULT
+
+        answering(autopilot, answer)
+        assert await MissionClient(session, timeout=0.05).download() == MISSION
         await session.close()
 
     run(scenario)
