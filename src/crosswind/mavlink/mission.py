@@ -6,8 +6,14 @@ MISSION_REQUEST_LIST -> MISSION_COUNT -> for each seq MISSION_REQUEST_INT -> MIS
 most `retries` times; an item with another seq is ignored (a late duplicate). Only replies
 addressed to us count (target system and component ours, or 0): ArduPilot addresses every reply
 to the requester, and a link may fan them out to a GCS as well (MAVProxy --out). A MISSION_ACK
-with an error instead of the count ends the transfer with MissionError. In ArduPilot, seq 0 is
-the home position.
+with an error ends the transfer with MissionError, except MAV_MISSION_DENIED, which ArduPilot
+answers while another client uploads: after a pause (`timeout`) the request is sent again
+within the same budget, and a DENIED for an item restarts the download from the count (the
+upload is replacing the mission under us). When an item had to be resent (a gap in which an
+upload could have happened unseen), the count is asked again at the end: changed, the download
+starts over, so items of two missions are never mixed (the same count with other items cannot
+be told apart). A download cancelled or given up sends MISSION_ACK(OPERATION_CANCELLED) (the
+devguide's "Canceling Operations"). In ArduPilot, seq 0 is the home position.
 """
 
 from __future__ import annotations
@@ -178,61 +184,124 @@ class MissionClient:
                 self._link.subscribe(kind, collect)
                 for kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ACK")
             ]
+            transfer = _Transfer(self, target, mission_type, inbox)
             try:
-                return await self._transfer(target, mission_type, inbox)
+                return await transfer.run()
             finally:
                 for undo in unsubscribe:
                     undo()
+                if not transfer.ended:  # cancelled or given up: tell the autopilot
+                    await self._link.send(transfer.ack(dialect.MAV_MISSION_OPERATION_CANCELLED))
+
+
+class _Denied(MissionError):
+    """MAV_MISSION_DENIED for an item: another client is uploading, start over."""
+
+
+class _Transfer:
+    """One download's state: its inbox, whether a resend left a gap, whether it ended (our
+    final ACK sent, or the autopilot ended it with an error ACK)."""
+
+    def __init__(
+        self,
+        client: MissionClient,
+        target: tuple[int, int],
+        mission_type: int,
+        inbox: asyncio.Queue[MavMessage],
+    ) -> None:
+        self.client = client
+        self.target = target
+        self.mission_type = mission_type
+        self.inbox = inbox
+        self.resent = False
+        self.ended = False
+
+    def ack(self, result: int) -> MavMessage:
+        return dialect.MAVLink_mission_ack_message(*self.target, result, self.mission_type)
+
+    async def run(self) -> list[MissionItem]:
+        starts = 1 + self.client.retries
+        for _start in range(starts):
+            try:
+                items = await self._once()
+            except _Denied:
+                continue
+            if items is not None:
+                await self.client._link.send(self.ack(dialect.MAV_MISSION_ACCEPTED))
+                self.ended = True
+                return items
+        raise MissionError(
+            f"mission download: the mission changed during all {starts} downloads (another "
+            "client uploading?)"
+        )
+
+    async def _count(self) -> int:
+        msg = await self._exchange(
+            dialect.MAVLink_mission_request_list_message(*self.target, self.mission_type),
+            lambda m: m.get_type() == "MISSION_COUNT",
+            "MISSION_REQUEST_LIST",
+        )
+        return int(msg.count)
+
+    async def _once(self) -> list[MissionItem] | None:
+        """The items, or None if the count changed during the download (start over)."""
+        count = await self._count()
+        self.resent = False  # only a gap between the count and the last item matters
+        items: list[MissionItem] = []
+        for seq in range(count):
+            msg = await self._exchange(
+                dialect.MAVLink_mission_request_int_message(*self.target, seq, self.mission_type),
+                lambda m, s=seq: m.get_type() == "MISSION_ITEM_INT" and m.seq == s,  # type: ignore[misc]
+                f"MISSION_REQUEST_INT seq {seq}",
+                restart_on_denied=True,
+            )
+            items.append(MissionItem.from_mission_item_int(msg))
+        if self.resent and count and await self._count() != count:
+            return None
+        return items
 
     async def _exchange(
         self,
         request: MavMessage,
-        inbox: asyncio.Queue[MavMessage],
         accept: Callable[[MavMessage], bool],
         stage: str,
+        *,
+        restart_on_denied: bool = False,
     ) -> MavMessage:
-        """Send `request` until a message passing `accept` arrives; MISSION_ACK errors abort."""
+        """Send `request` until a message passing `accept` arrives; MISSION_ACK errors abort,
+        DENIED pauses and resends (or, for an item, restarts the download)."""
+        client = self.client
         loop = asyncio.get_running_loop()
-        for _attempt in range(1 + self.retries):
-            await self._link.send(request)
-            self.requests_sent += 1
-            deadline = loop.time() + self.timeout
+        tries = 1 + client.retries
+        denials = 0
+        for attempt in range(tries):
+            if attempt:
+                self.resent = True
+            await client._link.send(request)
+            client.requests_sent += 1
+            deadline = loop.time() + client.timeout
             while (left := deadline - loop.time()) > 0:
                 try:
-                    msg = await asyncio.wait_for(inbox.get(), left)
+                    msg = await asyncio.wait_for(self.inbox.get(), left)
                 except TimeoutError:
                     break
+                if msg.get_type() == "MISSION_ACK" and msg.type == dialect.MAV_MISSION_DENIED:
+                    denials += 1
+                    await asyncio.sleep(client.timeout)  # let the other client's upload finish
+                    if restart_on_denied:
+                        raise _Denied(stage)
+                    break
                 if msg.get_type() == "MISSION_ACK" and msg.type != dialect.MAV_MISSION_ACCEPTED:
+                    self.ended = True
                     raise MissionError(f"mission download {stage}: autopilot answered {_ack(msg)}")
                 if accept(msg):
                     return msg
-        raise MissionError(f"mission download {stage}: no answer after {1 + self.retries} tries")
-
-    async def _transfer(
-        self, target: tuple[int, int], mission_type: int, inbox: asyncio.Queue[MavMessage]
-    ) -> list[MissionItem]:
-        sysid, compid = target
-        count_msg = await self._exchange(
-            dialect.MAVLink_mission_request_list_message(sysid, compid, mission_type),
-            inbox,
-            lambda m: m.get_type() == "MISSION_COUNT",
-            "MISSION_REQUEST_LIST",
-        )
-        items: list[MissionItem] = []
-        for seq in range(int(count_msg.count)):
-            msg = await self._exchange(
-                dialect.MAVLink_mission_request_int_message(sysid, compid, seq, mission_type),
-                inbox,
-                lambda m, s=seq: m.get_type() == "MISSION_ITEM_INT" and m.seq == s,  # type: ignore[misc]
-                f"MISSION_REQUEST_INT seq {seq}",
+        if denials == tries:
+            raise MissionError(
+                f"mission download {stage}: autopilot answered MAV_MISSION_DENIED on all "
+                f"{tries} tries (another client uploading?)"
             )
-            items.append(MissionItem.from_mission_item_int(msg))
-        await self._link.send(
-            dialect.MAVLink_mission_ack_message(
-                sysid, compid, dialect.MAV_MISSION_ACCEPTED, mission_type
-            )
-        )
-        return items
+        raise MissionError(f"mission download {stage}: no answer after {tries} tries")
 
 
 def _ack(msg: MavMessage) -> str:

@@ -67,7 +67,8 @@ def test_lost_requests_are_resent() -> None:
         client = MissionClient(session, timeout=0.02, retries=2)
         assert await client.download() == MISSION
         assert [m.seq for m in autopilot.of_type("MISSION_REQUEST_INT")] == [0, 1, 2, 2, 3, 4, 5]
-        assert client.requests_sent == 2 + 7
+        assert client.requests_sent == 2 + 7 + 1  # and the count asked again after the gap
+        assert [m.type for m in autopilot.of_type("MISSION_ACK")] == [0]
         await session.close()
 
     run(scenario)
@@ -114,6 +115,10 @@ def test_empty_mission_is_acknowledged_immediately() -> None:
 
 
 GCS = (255, 190)  # another client on a link that fans the autopilot's replies out to it
+DENIED = dialect.MAV_MISSION_DENIED
+CANCELLED = dialect.MAV_MISSION_OPERATION_CANCELLED
+NEW_MISSION = [MissionItem(0, 0, WAYPOINT, x=-35.0, y=149.0, z=500.0),
+               MissionItem(1, REL, LAND, x=-35.1, y=149.1, z=0.0)]
 
 
 def answering(autopilot: FakeAutopilot, answer: Callable[[Any], Any]) -> list[str]:
@@ -136,6 +141,11 @@ DEFAULT = object()
 
 def later(autopilot: FakeAutopilot, msg: Any) -> None:
     asyncio.get_running_loop().call_soon(autopilot.say, msg)
+
+
+def denied(msg: Any) -> Any:
+    return dialect.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(),
+                                               DENIED, 0)
 
 
 def test_replies_addressed_to_another_client_are_not_ours() -> None:
@@ -175,6 +185,115 @@ def test_count_addressed_to_another_client_is_not_ours() -> None:
 
         answering(autopilot, answer)
         assert await MissionClient(session, timeout=0.05).download() == MISSION
+        await session.close()
+
+    run(scenario)
+
+
+def test_denied_while_another_client_uploads_is_retried_after_a_pause() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        busy = [True]
+
+        def answer(msg: Any) -> Any:
+            if msg.get_type() == "MISSION_REQUEST_LIST" and busy:
+                busy.clear()
+                return denied(msg)
+            return DEFAULT
+
+        seen = answering(autopilot, answer)
+        client = MissionClient(session, timeout=0.02, retries=2)
+        assert await client.download() == MISSION
+        assert seen.count("MISSION_REQUEST_LIST") == 2
+        await session.close()
+
+    run(scenario)
+
+
+def test_mission_replaced_during_the_download_is_downloaded_again_not_mixed() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+
+        def answer(msg: Any) -> Any:
+            if msg.get_type() == "MISSION_REQUEST_INT" and msg.seq == 1 and (
+                    autopilot.mission is not NEW_MISSION):
+                autopilot.mission = NEW_MISSION  # a GCS uploads: busy, then another mission
+                return denied(msg)
+            return DEFAULT
+
+        seen = answering(autopilot, answer)
+        client = MissionClient(session, timeout=0.02, retries=2)
+        assert await client.download() == NEW_MISSION
+        assert seen.count("MISSION_REQUEST_LIST") == 2  # first, then the restart
+        await session.close()
+
+    run(scenario)
+
+
+def test_mission_replaced_while_an_item_was_resent_is_caught_by_the_count() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        extra = MissionItem(6, REL, WAYPOINT, x=-35.2, y=149.2, z=40.0)
+
+        def answer(msg: Any) -> Any:
+            if msg.get_type() == "MISSION_REQUEST_INT" and msg.seq == 2 and (
+                    len(autopilot.mission) == len(MISSION)):
+                autopilot.mission = [*MISSION, extra]  # uploaded unseen while we waited
+                return None
+            return DEFAULT
+
+        seen = answering(autopilot, answer)
+        client = MissionClient(session, timeout=0.02, retries=2)
+        assert await client.download() == [*MISSION, extra]
+        assert seen.count("MISSION_REQUEST_LIST") == 3  # first, the count check, the restart
+        assert [m.type for m in autopilot.of_type("MISSION_ACK")] == [0]
+        await session.close()
+
+    run(scenario)
+
+
+def test_denied_on_every_try_names_the_refusal() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        answering(autopilot, denied)
+        client = MissionClient(session, timeout=0.02, retries=2)
+        with pytest.raises(MissionError, match="MISSION_REQUEST_LIST: autopilot answered "
+                           "MAV_MISSION_DENIED on all 3 tries"):
+            await client.download()
+        await session.close()
+
+    run(scenario)
+
+
+def test_cancelled_download_tells_the_autopilot() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        autopilot.drop_once = {("MISSION_REQUEST_INT", 1)}
+        task = asyncio.ensure_future(MissionClient(session, timeout=1.0).download())
+        await asyncio.sleep(0.01)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        (ack,) = autopilot.of_type("MISSION_ACK")
+        assert (ack.target_system, ack.target_component, ack.type, ack.mission_type) == (
+            1, 1, CANCELLED, 0)
+        await session.close()
+
+    run(scenario)
+
+
+def test_timed_out_download_tells_the_autopilot_an_error_ack_does_not() -> None:
+    async def scenario() -> None:
+        session, autopilot = connected()
+        autopilot.drop_once = {("MISSION_REQUEST_INT", 1)}
+        with pytest.raises(MissionError, match="no answer"):
+            await MissionClient(session, timeout=0.02, retries=0).download()
+        assert [a.type for a in autopilot.of_type("MISSION_ACK")] == [CANCELLED]
+        answering(autopilot, lambda msg: dialect.MAVLink_mission_ack_message(
+            1, 191, dialect.MAV_MISSION_UNSUPPORTED, 0))
+        with pytest.raises(MissionError, match="MAV_MISSION_UNSUPPORTED"):
+            await MissionClient(session, timeout=0.02).download()
+        assert [a.type for a in autopilot.of_type("MISSION_ACK")] == [CANCELLED]
         await session.close()
 
     run(scenario)
