@@ -21,6 +21,7 @@ from crosswind.service.landing_mission import (
     NAV_LAND,
     NAV_WAYPOINT,
     MissionPatternError,
+    check_structure,
     landing_for,
     load_wpl_landing,
     mission_from_spec,
@@ -124,6 +125,20 @@ def test_without_speed_items_or_with_no_change_the_yaml_airspeeds_stay(
     assert spec_from_mission(with_fast, base, home_amsl_m=552.0).wp("B").airspeed_mps == 20.0
 
 
+def test_return_to_default_speed_keeps_the_yaml_airspeed_of_the_next_waypoint(
+        base: LoadedLanding) -> None:
+    # DO_CHANGE_SPEED param2 -2: "return to default vehicle speed" (common.xml): for the
+    # pattern, the waypoint's airspeed is the landing YAML's, whatever came before it.
+    items = _mission(base)
+    fast = dataclasses.replace(items[14], param2=20.0)
+    default = dataclasses.replace(items[14], param2=-2.0, param1=1.0)  # speed type unused
+    items = _renumber([*items[:14], fast, default, *items[15:]])
+    check_structure(items)
+    spec = spec_from_mission(items, base, home_amsl_m=552.0)
+    assert spec.wp("G").airspeed_mps == base.spec.wp("G").airspeed_mps
+    _same_pattern(spec, base, 1e-5)
+
+
 def test_wpl_without_land_start_uses_every_item_after_home(base: LoadedLanding,
                                                            tmp_path: Path) -> None:
     items = _renumber([i for i in _mission(base, 550.0) if i.command != DO_LAND_START])
@@ -198,7 +213,7 @@ def test_relative_altitude_without_home_is_refused(base: LoadedLanding) -> None:
 
 @pytest.mark.parametrize(("param1", "param2", "rule"), [
     (1.0, 11.0, "param1 (speed type) must be 0 (airspeed), got 1"),
-    (0.0, 0.0, "param2 (speed) must be > 0 m/s or -1 (no change), got 0"),
+    (0.0, 0.0, "param2 (speed) must be > 0 m/s, -1 (no change) or -2 (default), got 0"),
 ])
 def test_bad_speed_items_are_refused(base: LoadedLanding, param1: float, param2: float,
                                      rule: str) -> None:

@@ -6,9 +6,11 @@ after its home item 0. Those items must be exactly ten position items, NAV_WAYPO
 NAV_LAND for J, in a global frame (lat/lon; AMSL altitude, or relative to home: the autopilot's
 home altitude, or the file's item 0), with optional DO_CHANGE_SPEED items. A DO_CHANGE_SPEED sets
 the airspeed of the waypoint that follows it; a waypoint without one keeps the landing YAML
-file's airspeed for its letter. The YAML file stays required: it carries the runway, the window,
-the flare, the attempts and the origin of the local frame the lat/lon are converted into.
-Errors name the item, its command and the rule.
+file's airspeed for its letter. Speed -1 ("no change") leaves the speed set before it; -2
+("return to default vehicle speed", common.xml) gives the next waypoint the YAML's airspeed
+(the pattern's default), even after another DO_CHANGE_SPEED. The YAML file stays required: it
+carries the runway, the window, the flare, the attempts and the origin of the local frame the
+lat/lon are converted into. Errors name the item, its command and the rule.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ DO_CHANGE_SPEED = dialect.MAV_CMD_DO_CHANGE_SPEED  # 178
 DO_LAND_START = dialect.MAV_CMD_DO_LAND_START  # 189
 SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1 (1 is ground speed: not a pattern airspeed)
 NO_CHANGE = -1.0  # DO_CHANGE_SPEED param2 / param3: "no change" (MAVLink)
+DEFAULT_SPEED = -2.0  # DO_CHANGE_SPEED param2: "return to default vehicle speed" (MAVLink)
 
 AMSL_FRAMES = frozenset({dialect.MAV_FRAME_GLOBAL, dialect.MAV_FRAME_GLOBAL_INT})  # 0, 5
 RELATIVE_FRAMES = frozenset({dialect.MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -110,15 +113,15 @@ def _check_structure(chosen: Sequence[MissionItem], source: str) -> list[Mission
 
 
 def _speed(item: MissionItem, source: str) -> float | None:
-    """The airspeed a DO_CHANGE_SPEED sets, or None for 'no change'."""
-    if item.param2 == NO_CHANGE:
+    """The airspeed a DO_CHANGE_SPEED sets, or None for 'no change' or 'default'."""
+    if item.param2 in (NO_CHANGE, DEFAULT_SPEED):
         return None
     if int(item.param1) != SPEED_TYPE_AIRSPEED:
         raise _fail(source, item, f"param1 (speed type) must be 0 (airspeed), got "
                     f"{item.param1:g}")
     if not (math.isfinite(item.param2) and item.param2 > 0.0):
-        raise _fail(source, item, f"param2 (speed) must be > 0 m/s or -1 (no change), got "
-                    f"{item.param2:g}")
+        raise _fail(source, item, "param2 (speed) must be > 0 m/s, -1 (no change) or -2 "
+                    f"(default), got {item.param2:g}")
     return item.param2
 
 
@@ -158,7 +161,8 @@ def spec_from_mission(items: Sequence[MissionItem], base: LoadedLanding, *,
     pending: float | None = None
     for item in chosen:
         if item.command == DO_CHANGE_SPEED:
-            pending = _speed(item, source) or pending
+            speed = _speed(item, source)
+            pending = None if item.param2 == DEFAULT_SPEED else speed or pending
         else:
             if pending is not None:
                 speeds[item.seq] = pending
