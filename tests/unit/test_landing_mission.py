@@ -7,19 +7,24 @@ The reference mission is mission_from_spec of config/landing/paper_table6.yaml: 
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
+from mavlink import FakeAutopilot, FakeClock, FakeTransport
 
 from crosswind.mavlink.mission import MissionItem, format_wpl
+from crosswind.mavlink.session import MavlinkSession
 from crosswind.service.config import ConfigError, LandingSource, load_config
 from crosswind.service.landing_mission import (
     DO_CHANGE_SPEED,
     DO_LAND_START,
     NAV_LAND,
     NAV_WAYPOINT,
+    MissionLanding,
     MissionPatternError,
     check_structure,
     landing_for,
@@ -291,3 +296,38 @@ def test_config_landing_source_problems_name_field_value_and_rule(tmp_path: Path
     with pytest.raises(ConfigError) as err:
         load_config(_config(tmp_path, landing))
     assert any(problem in p for p in err.value.problems), err.value.problems
+
+
+# -- MissionLanding: one download at a time per session -----------------------------------------
+
+
+def _autopilot_session(base: LoadedLanding) -> tuple[MavlinkSession, FakeAutopilot]:
+    transport = FakeTransport()
+    autopilot = FakeAutopilot(transport, mission=_mission(base))
+    session = MavlinkSession(transport, now=FakeClock())
+    autopilot.heartbeat()
+    return session, autopilot
+
+
+def test_prefetch_and_engagement_downloads_do_not_interleave(base: LoadedLanding) -> None:
+    async def scenario() -> None:
+        session, autopilot = _autopilot_session(base)
+        daemon = SimpleNamespace(session=session)
+        landing = MissionLanding(base)
+        got = await asyncio.gather(landing.download(daemon), landing.download(daemon))  # type: ignore[arg-type]
+        wire = [MissionItem.from_mission_item_int(i.to_mission_item_int(1, 1))
+                for i in autopilot.mission]
+        assert got[0] == got[1] == wire
+        kinds = [m.get_type() for m in autopilot.received if m.get_type().startswith("MISSION")]
+        one = ["MISSION_REQUEST_LIST"] + ["MISSION_REQUEST_INT"] * 21 + ["MISSION_ACK"]
+        assert kinds == one + one  # the second waited for the first
+        # A new session (the daemon restarted its link): a client for it, not the old one's.
+        session2, autopilot2 = _autopilot_session(base)
+        daemon.session = session2
+        assert await landing.download(daemon) == wire  # type: ignore[arg-type]
+        assert len(autopilot2.of_type("MISSION_REQUEST_INT")) == 21
+        assert landing.downloads == 3
+        await session.close()
+        await session2.close()
+
+    asyncio.run(scenario())

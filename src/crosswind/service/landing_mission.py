@@ -32,7 +32,7 @@ from crosswind.mavlink.mission import (
     items_after_land_start,
     parse_wpl,
 )
-from crosswind.mavlink.session import LinkState
+from crosswind.mavlink.session import LinkState, MavlinkSession
 from crosswind.mavlink.transport import MavlinkError
 from crosswind.service.config import DaemonConfig, LandingSource
 from crosswind.service.engagement import Engagement
@@ -264,7 +264,9 @@ class MissionLanding:
     """Downloads the autopilot's mission and maps it at each engagement (issue 4).
 
     ArduPilot broadcasts no MISSION_COUNT when its mission changes, so the mission is fetched
-    again before every plan instead of being cached from discovery.
+    again before every plan instead of being cached from discovery. One MissionClient per
+    session (made again for a new one): its lock keeps the discovery check and an
+    engagement's download from interleaving their requests on the one link.
     """
 
     def __init__(self, base: LoadedLanding) -> None:
@@ -274,6 +276,8 @@ class MissionLanding:
         self.timeout_s = 1.5
         self.retries = 5
         self._generation = 0
+        self._client: MissionClient | None = None
+        self._client_session: MavlinkSession | None = None
 
     def attach(self, daemon: Daemon) -> None:
         """Check the mission once the autopilot is discovered (its session is connected)."""
@@ -285,9 +289,12 @@ class MissionLanding:
         daemon.session.on_link_state(on_link)
 
     async def download(self, daemon: Daemon) -> list[MissionItem]:
-        assert daemon.session is not None
-        items = await MissionClient(daemon.session, timeout=self.timeout_s,
-                                    retries=self.retries).download()
+        session = daemon.session
+        assert session is not None
+        if self._client is None or self._client_session is not session:
+            self._client, self._client_session = MissionClient(session), session
+        self._client.timeout, self._client.retries = self.timeout_s, self.retries
+        items = await self._client.download()
         self.downloads += 1
         return items
 
