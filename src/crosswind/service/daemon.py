@@ -54,6 +54,7 @@ from crosswind.service.engagement import (
     Trigger,
     transition,
 )
+from crosswind.service.freshness import UPLINK, Freshness
 from crosswind.service.landing_mission import MissionLanding, landing_for
 from crosswind.service.landing_source import LoadedLanding
 from crosswind.service.sdnotify import SdNotifier
@@ -73,6 +74,10 @@ GUIDED, LOITER, RTL = 15, 12, 11
 #: pause between PARAM_VALUEs of a list: 47 x 37 bytes in 1.4 s is ~20 % of a 57600 baud
 #: radio that ArduPilot's own list shares (the devguide asks for 30-50 % of the link at most)
 PARAM_LIST_INTERVAL_S = 0.03
+#: inputs that must keep coming while commanding (TelemetryAssembler.accepted)
+WATCHED = ("position", "attitude", "airspeed")
+#: how long a shutdown waits for a hand-back: DO_SET_MODE's four 1 s attempts and a margin
+HAND_BACK_WAIT_S = 5.0
 HAND_BACK_MODE = {HandBack.LOITER: LOITER, HandBack.RTL: RTL}
 
 
@@ -120,6 +125,10 @@ class Daemon:
         #: GUIDED it keeps flying our last targets, which never time out, so it is re-applied
         #: when the link returns (_retry_hand_back). Any mode change or engagement clears it.
         self._hand_back_owed: str | None = None
+        #: why an owed hand-back is to be retried at the next heartbeat, once that heartbeat's
+        #: mode is known (the pilot may have taken over while the link was dark)
+        self._retry_on_heartbeat: str | None = None
+        self._fresh = Freshness()
         self._tasks: set[asyncio.Task[Any]] = set()
         self._chunk_id = 0
         self._decisions: DecisionLog | None = None
@@ -216,12 +225,16 @@ class Daemon:
             if t.action is Action.HAND_BACK:
                 log.warning("%s: %s", why, t.reason)
                 try:
-                    await asyncio.wait_for(self._hand_back(t.reason), 3.0)
+                    await asyncio.wait_for(self._hand_back(t.reason), HAND_BACK_WAIT_S)
                 except TimeoutError:
-                    log.error("%s: the hand-back was not answered within 3 s: the autopilot may "
-                              "still hold the last setpoints", why)
+                    log.error("%s: the hand-back was not answered within %g s: the autopilot "
+                              "may still hold the last setpoints", why, HAND_BACK_WAIT_S)
                 except Exception:
                     log.exception("%s: the hand-back failed", why)
+        handing = [t for t in self._tasks if t.get_name().startswith("hand back")]
+        if handing:  # one already under way (its DO_SET_MODE retries): let it finish
+            log.warning("%s: waiting for the hand-back under way", why)
+            await asyncio.wait(handing, timeout=HAND_BACK_WAIT_S)
         for error in await cancel_and_wait(list(self._tasks)):
             log.error("a daemon task had failed", exc_info=error)
         if self.params is not None:
@@ -242,7 +255,29 @@ class Daemon:
                     and self._now() - self._last_tlm > timeout):
                 self._tlm_lost = True
                 self._fire(Trigger.LINK_LOST)
+            self._watch_inputs(timeout)
             await asyncio.sleep(0.1)
+
+    def _watch_inputs(self, timeout: float) -> None:
+        """While commanding: hand back when an input, the autopilot's home or the setpoint
+        ACKs stop (freshness.py): a stall would leave it flying the last targets for ever."""
+        now, f = self._now(), self._fresh
+        for name in WATCHED:
+            f.observe(name, self.assembler.accepted[name], now)
+        if self.session is not None:
+            c = self.session.commands
+            f.observe_uplink(c.nowait_sent, sum(c.async_results.values()), now)
+        if self.engagement.phase is not Engagement.ACTIVE or self.controller is None:
+            return
+        stale = f.stale(now, timeout, (*WATCHED, UPLINK))
+        if (stale is None and self.config.altitude_frame == "relative"
+                and self.home_amsl_m is None and f.engaged_for(now) > timeout):
+            stale = "HOME_POSITION"  # relative altitudes cannot be sent without it
+        if stale is not None:
+            text = f"crosswind: no {stale} for {timeout:g} s while commanding"
+            log.error("%s", text)
+            self._statustext(text, SEVERITY_WARNING)
+            self._fire(Trigger.STALLED)
 
     # -- events -----------------------------------------------------------------------------
 
@@ -273,6 +308,7 @@ class Daemon:
             log.info("engagement %s -> %s: %s", old.phase.value, t.state.phase.value, t.reason)
             self._notifier.status(f"{t.state.phase.value}: {t.reason}")
         if t.action is Action.START_LANDING:
+            self._fresh.engaged(self._now())
             self._start_landing(t.reason)
         elif t.action is Action.STOP:
             self._stop_commanding(t.reason)
@@ -297,7 +333,7 @@ class Daemon:
         if new is LinkState.LOST:
             self._fire(Trigger.LINK_LOST)
         elif new is LinkState.CONNECTED and old is LinkState.LOST:
-            self._retry_hand_back("link back")
+            self._retry_on_heartbeat = "link back"  # this heartbeat's mode is not read yet
         if new is LinkState.CONNECTED:
             # the ground station learns what the log already says: defaults flown, passive
             for text in self._startup_warnings:
@@ -381,6 +417,7 @@ class Daemon:
             self._statustext(f"crosswind: {reason}"[:150])
         self.controller = None
         self.encoder = None
+        self._fresh.released()
 
     def _on_position(self, msg: Any) -> None:
         state = self.assembler.on_global_position_int(msg)
@@ -391,17 +428,28 @@ class Daemon:
         if self._tlm_lost:
             self._tlm_lost = False
             self._fire(Trigger.LINK_BACK)
-            self._retry_hand_back("telemetry back")
+            self._retry_on_heartbeat = "telemetry back"  # with the next heartbeat's mode
         if (self.engagement.phase is not Engagement.ACTIVE or self.controller is None
                 or self._refusals_pending):
             return
         if self.encoder is None or (self.config.altitude_frame == "relative"
                                     and self.home_amsl_m is None):
             return  # relative altitudes need the autopilot's home: wait for HOME_POSITION
+        try:
+            self._steer(state)
+        except Exception as exc:  # ACTIVE with nothing sent is the danger: hand back
+            log.exception("guidance step failed: handing back")
+            self._statustext(f"crosswind: guidance failed ({type(exc).__name__}): hand-back",
+                             SEVERITY_WARNING)
+            self._fire(Trigger.FAULT)
+
+    def _steer(self, state: Any) -> None:
+        """One guidance step: the controller, its events, the setpoints on the wire."""
+        assert self.controller is not None and self.encoder is not None
         out = self.controller.update(state, self._current_wind())
-        self._handle_events(out)
+        pending = self._handle_events(out)
         if self.controller is None:  # an event ended the engagement: nothing more to send,
-            # but the decision that ended it (STOPPED, HAND_BACK) is the log's last record
+            # but the decision that ended it (STOPPED) is the log's last record
             self._log_decision(state, out, 0)
             return
         sp = out.setpoints
@@ -416,6 +464,11 @@ class Daemon:
                 r.command, r.param1, r.param2, r.param3, r.param4, frame=r.frame, z=r.z),
                 "setpoint")
         self._log_decision(state, out, len(requests))
+        if pending is not None:
+            # The landing gave up: its climb-out (hold the course, climb to A) went out first,
+            # so a hand-back that is refused, or CW_HANDBACK 0, leaves that, not the approach.
+            self._fire(pending)
+            return
         refused = self.session.commands.refusals - self._refusals_at_engage
         if refused >= self.values["CW_MAX_REFUSE"]:
             # Confirmed by the next heartbeat (_on_heartbeat), not acted on now: ArduPlane
@@ -428,15 +481,21 @@ class Daemon:
 
     def _on_heartbeat(self, msg: Any) -> None:
         """After the session's mode tracking: a mode change has already made us passive."""
-        if not self._refusals_pending or self.session is None:
+        if self.session is None or (msg.get_srcSystem(),
+                                    msg.get_srcComponent()) != self.session.target:
             return
-        if (msg.get_srcSystem(), msg.get_srcComponent()) != self.session.target:
+        if self._retry_on_heartbeat is not None:
+            why, self._retry_on_heartbeat = self._retry_on_heartbeat, None
+            self._retry_hand_back(why)
+        if not self._refusals_pending:
             return
         self._refusals_pending = False
         if self.engagement.phase is Engagement.ACTIVE:  # still GUIDED: the refusals are real
             self._fire(Trigger.REFUSALS)
 
-    def _handle_events(self, out: ControllerOutput) -> None:
+    def _handle_events(self, out: ControllerOutput) -> Trigger | None:
+        """Announce the landing's events; fire what ends the engagement, except a hand-back,
+        returned to be fired once its climb-out setpoints are sent."""
         for ev in out.events:
             text = f"crosswind: {ev.phase_from.value} -> {ev.phase_to.value}: {ev.reason}"
             if ev.window is not None:
@@ -446,14 +505,15 @@ class Daemon:
             log.info("%s", text)
         phase = out.setpoints.phase
         if phase is LandingPhase.HAND_BACK:
-            self._fire(Trigger.LANDING_HAND_BACK)
-        elif phase is LandingPhase.STOPPED:
+            return Trigger.LANDING_HAND_BACK
+        if phase is LandingPhase.STOPPED:
             self._fire(Trigger.LANDING_DONE)
         elif (phase is LandingPhase.LAND_NO_RETURN and self._final_phase is
               FinalPhasePolicy.AUTOPILOT and any(e.phase_to is phase for e in out.events)):
             # The autopilot's own NAV_LAND flares from here; its switch to AUTO makes us
             # passive through the ordinary mode-change rule.
             self._spawn(self._land_start(), "DO_LAND_START")
+        return None
 
     def _log_decision(self, state: Any, out: ControllerOutput, sent: int) -> None:
         if self._decisions is not None:
@@ -487,6 +547,8 @@ class Daemon:
                 self._hand_back_owed = None
                 return
             log.error("hand-back to mode %d not accepted (%s)", mode, result.name)
+            self._statustext(f"crosswind: hand-back to mode {mode} {result.name.lower()}: the "
+                             "autopilot holds crosswind's last setpoints", SEVERITY_WARNING)
             if result is not CommandResult.TIMEOUT:
                 return  # the autopilot answered and refused: its decision, not a lost request
             self._hand_back_owed = reason

@@ -10,7 +10,8 @@ Rules (issue 4, "Engagement" and "Always leaves the aircraft in a defined state"
 - Anyone else changing the mode makes crosswind passive at once; it never takes the aircraft
   back on its own.
 - Telemetry loss, too many refusals, the landing asking for a hand-back, CW_ENABLE cleared,
-  and shutdown while ACTIVE all stop commanding and apply the configured hand-back.
+  an input or the setpoint uplink stalling, a guidance failure, and shutdown while ACTIVE all
+  stop commanding and apply the configured hand-back.
 - At start-up with the aircraft already in GUIDED: re-plan or hand back, per policy; the
   setpoints of an earlier process are never resumed.
 """
@@ -41,6 +42,8 @@ class Trigger(enum.Enum):
     LANDING_HAND_BACK = "landing_hand_back"  # the landing machine gave up (max attempts)
     LANDING_DONE = "landing_done"  # stopped on the runway
     REFUSALS = "refusals"  # too many FAILED / DENIED ACKs
+    STALLED = "stalled"  # while commanding: attitude, airspeed, position or the ACKs stopped
+    FAULT = "fault"  # the guidance step raised: nothing it sends can be trusted
     SHUTDOWN = "shutdown"  # SIGTERM or a fatal error
 
 
@@ -110,6 +113,10 @@ def transition(s: EngagementState, inp: EngagementInput, policy: Policy) -> Tran
         return to(Engagement.HANDED_BACK, Action.HAND_BACK, "landing asked for a hand-back")
     if t is Trigger.REFUSALS and active:
         return to(Engagement.HANDED_BACK, Action.HAND_BACK, "autopilot refused too many commands")
+    if t is Trigger.STALLED and active:
+        return to(Engagement.HANDED_BACK, Action.HAND_BACK, "telemetry or the uplink stalled")
+    if t is Trigger.FAULT and active:
+        return to(Engagement.HANDED_BACK, Action.HAND_BACK, "guidance failed")
     if t is Trigger.LANDING_DONE and active:
         return to(Engagement.COMPLETE, Action.STOP, "landed and stopped")
     if t is not Trigger.MODE:

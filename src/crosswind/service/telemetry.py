@@ -48,6 +48,9 @@ class TelemetryAssembler:
         self.frame = frame
         self.limits = limits or PlausibilityLimits()
         self.rejected: Counter[str] = Counter()
+        #: accepted messages per input (position, attitude, airspeed): the daemon hands back
+        #: when one stops moving while it commands (service/freshness.py)
+        self.accepted: Counter[str] = Counter()
         self.airspeed_mps: float | None = None
         self.roll_rad = 0.0
         self.pitch_rad = 0.0
@@ -67,6 +70,7 @@ class TelemetryAssembler:
             self._reject("attitude non-finite")
             return
         self.roll_rad, self.pitch_rad, self.heading_rad = (float(v) for v in vals)
+        self.accepted["attitude"] += 1
 
     def on_vfr_hud(self, msg: Any) -> None:
         a = float(msg.airspeed)
@@ -74,6 +78,7 @@ class TelemetryAssembler:
             self._reject("airspeed implausible")
             return
         self.airspeed_mps = a
+        self.accepted["airspeed"] += 1
 
     def on_extended_sys_state(self, msg: Any) -> None:
         self.on_ground = int(msg.landed_state) == MAV_LANDED_STATE_ON_GROUND
@@ -144,6 +149,7 @@ class TelemetryAssembler:
             range_height_m=self._range_height(t),
         )
         self.last = state
+        self.accepted["position"] += 1
         return state
 
     def reset(self) -> None:
