@@ -17,14 +17,11 @@ import time
 from collections.abc import Callable, Coroutine
 from typing import Any
 
-from pymavlink.dialects.v20 import ardupilotmega as mav
-
 from crosswind.aiotasks import cancel_and_wait
 from crosswind.guidance.controller import ControllerOutput, LandingController
 from crosswind.guidance.features import plan_summary
 from crosswind.guidance.landing.machine import LandingPhase
 from crosswind.guidance.wind import WindEstimate, WindTracker
-from crosswind.mavlink.commands import CommandResult
 from crosswind.mavlink.params import (
     ApplyDecision,
     ApplyOutcome,
@@ -40,7 +37,6 @@ from crosswind.service.config import (
     DaemonConfig,
     EngagePolicy,
     FinalPhasePolicy,
-    HandBack,
     StartupPolicy,
 )
 from crosswind.service.daemon_link import open_link
@@ -54,15 +50,14 @@ from crosswind.service.engagement import (
     Trigger,
     transition,
 )
-from crosswind.service.freshness import UPLINK, Freshness
+from crosswind.service.freshness import Freshness
 from crosswind.service.landing_mission import MissionLanding, landing_for
 from crosswind.service.landing_source import LoadedLanding
+from crosswind.service.requests import GUIDED, AutopilotRequests
 from crosswind.service.sdnotify import SdNotifier
 from crosswind.service.setpoints import AltitudeFrame, SetpointEncoder
 from crosswind.service.statustext import (
-    SEVERITY_INFO,
     SEVERITY_WARNING,
-    statustext_chunks,
     window_text,
 )
 from crosswind.service.telemetry import TelemetryAssembler
@@ -70,15 +65,11 @@ from crosswind.service.tlog import TlogWriter
 
 log = logging.getLogger("crosswind.daemon")
 
-GUIDED, LOITER, RTL = 15, 12, 11
 #: pause between PARAM_VALUEs of a list: 47 x 37 bytes in 1.4 s is ~20 % of a 57600 baud
 #: radio that ArduPilot's own list shares (the devguide asks for 30-50 % of the link at most)
 PARAM_LIST_INTERVAL_S = 0.03
-#: inputs that must keep coming while commanding (TelemetryAssembler.accepted)
-WATCHED = ("position", "attitude", "airspeed")
 #: how long a shutdown waits for a hand-back: DO_SET_MODE's four 1 s attempts and a margin
 HAND_BACK_WAIT_S = 5.0
-HAND_BACK_MODE = {HandBack.LOITER: LOITER, HandBack.RTL: RTL}
 
 
 class Daemon:
@@ -121,16 +112,12 @@ class Daemon:
         self._tlm_lost = False
         self._refusals_at_engage = 0
         self._refusals_pending = False  # limit reached, waiting for the next heartbeat
-        #: The reason of a hand-back the autopilot never answered (link dark both ways): in
-        #: GUIDED it keeps flying our last targets, which never time out, so it is re-applied
-        #: when the link returns (_retry_hand_back). Any mode change or engagement clears it.
-        self._hand_back_owed: str | None = None
+        self._ap = AutopilotRequests(lambda: self.session, self._spawn, self._link_both_ways)
         #: why an owed hand-back is to be retried at the next heartbeat, once that heartbeat's
         #: mode is known (the pilot may have taken over while the link was dark)
         self._retry_on_heartbeat: str | None = None
         self._fresh = Freshness()
         self._tasks: set[asyncio.Task[Any]] = set()
-        self._chunk_id = 0
         self._decisions: DecisionLog | None = None
         self._tlog: TlogWriter | None = None
         self._stop = asyncio.Event()
@@ -261,22 +248,16 @@ class Daemon:
     def _watch_inputs(self, timeout: float) -> None:
         """While commanding: hand back when an input, the autopilot's home or the setpoint
         ACKs stop (freshness.py): a stall would leave it flying the last targets for ever."""
-        now, f = self._now(), self._fresh
-        for name in WATCHED:
-            f.observe(name, self.assembler.accepted[name], now)
-        if self.session is not None:
-            c = self.session.commands
-            f.observe_uplink(c.nowait_sent, sum(c.async_results.values()), now)
-        if self.engagement.phase is not Engagement.ACTIVE or self.controller is None:
-            return
-        stale = f.stale(now, timeout, (*WATCHED, UPLINK))
-        if (stale is None and self.config.altitude_frame == "relative"
-                and self.home_amsl_m is None and f.engaged_for(now) > timeout):
-            stale = "HOME_POSITION"  # relative altitudes cannot be sent without it
+        c = None if self.session is None else self.session.commands
+        stale = self._fresh.check(
+            self._now(), timeout, self.assembler.accepted,
+            (c.nowait_sent, sum(c.async_results.values())) if c is not None else None,
+            commanding=self.engagement.phase is Engagement.ACTIVE and self.controller is not None,
+            home_missing=self.config.altitude_frame == "relative" and self.home_amsl_m is None)
         if stale is not None:
             text = f"crosswind: no {stale} for {timeout:g} s while commanding"
             log.error("%s", text)
-            self._statustext(text, SEVERITY_WARNING)
+            self._ap.statustext(text, SEVERITY_WARNING)
             self._fire(Trigger.STALLED)
 
     # -- events -----------------------------------------------------------------------------
@@ -301,7 +282,7 @@ class Daemon:
         """Feed the engagement machine and carry out its action."""
         old = self.engagement
         if trigger is Trigger.MODE and mode != GUIDED:
-            self._hand_back_owed = None  # out of GUIDED: nothing stale is being flown
+            self._ap.owed = None  # out of GUIDED: nothing stale is being flown
         t = transition(old, EngagementInput(trigger, mode), self._policy)
         self.engagement = t.state
         if t.state.phase is not old.phase:
@@ -316,7 +297,7 @@ class Daemon:
             self._stop_commanding(t.reason)
             self._spawn(self._hand_back(t.reason), "hand back")
         elif t.action is Action.REQUEST_GUIDED:
-            self._spawn(self._set_mode(GUIDED, "requesting GUIDED"), "request GUIDED")
+            self._spawn(self._ap.set_mode(GUIDED, "requesting GUIDED"), "request GUIDED")
 
     def _from_autopilot(self, handler: Callable[[Any], Any]) -> Callable[[Any], None]:
         def filtered(msg: Any) -> None:
@@ -337,17 +318,17 @@ class Daemon:
         if new is LinkState.CONNECTED:
             # the ground station learns what the log already says: defaults flown, passive
             for text in self._startup_warnings:
-                self._statustext(text[:150], SEVERITY_WARNING)
+                self._ap.statustext(text[:150], SEVERITY_WARNING)
             self._startup_warnings = []
 
     def _retry_hand_back(self, why: str) -> None:
         """Apply again a hand-back the autopilot never answered (TIMEOUT), if it is still in
         GUIDED and nobody re-engaged since."""
-        reason = self._hand_back_owed
+        reason = self._ap.owed
         if (reason is None or self.engagement.phase is not Engagement.HANDED_BACK
                 or self.session is None or self.session.custom_mode != GUIDED):
             return
-        self._hand_back_owed = None
+        self._ap.owed = None
         log.warning("%s: the hand-back was never answered and the autopilot is still in "
                     "GUIDED: applying it again", why)
         self._spawn(self._hand_back(f"{reason} (again, {why})"), "hand back again")
@@ -390,7 +371,7 @@ class Daemon:
             self.controller = ps.make_landing_controller(settings, self._current_wind())
         except ValueError as exc:
             log.error("cannot plan the landing: %s", exc)
-            self._statustext(f"crosswind: cannot plan: {exc}"[:150], SEVERITY_WARNING)
+            self._ap.statustext(f"crosswind: cannot plan: {exc}"[:150], SEVERITY_WARNING)
             self._fire(Trigger.LANDING_HAND_BACK)
             return
         self._final_phase = settings.final_phase
@@ -401,7 +382,7 @@ class Daemon:
         self._refusals_at_engage = self.session.commands.refusals
         self._refusals_pending = False
         pattern, cfg = self.controller.pattern, self.controller.config
-        self._statustext(f"crosswind: landing engaged, CASE {int(pattern.case)}, "
+        self._ap.statustext(f"crosswind: landing engaged, CASE {int(pattern.case)}, "
                          f"R {pattern.radius_m:.0f} m")
         log.info("landing engaged (%s): CASE %d radius %.1f m; %s", reason, pattern.case,
                  pattern.radius_m, plan_summary(cfg.features, cfg.planning_crosswind_mps,
@@ -414,7 +395,7 @@ class Daemon:
     def _stop_commanding(self, reason: str) -> None:
         if self.controller is not None:
             log.info("stopped commanding: %s", reason)
-            self._statustext(f"crosswind: {reason}"[:150])
+            self._ap.statustext(f"crosswind: {reason}"[:150])
         self.controller = None
         self.encoder = None
         self._fresh.released()
@@ -439,7 +420,7 @@ class Daemon:
             self._steer(state)
         except Exception as exc:  # ACTIVE with nothing sent is the danger: hand back
             log.exception("guidance step failed: handing back")
-            self._statustext(f"crosswind: guidance failed ({type(exc).__name__}): hand-back",
+            self._ap.statustext(f"crosswind: guidance failed ({type(exc).__name__}): hand-back",
                              SEVERITY_WARNING)
             self._fire(Trigger.FAULT)
 
@@ -501,7 +482,7 @@ class Daemon:
             if ev.window is not None:
                 text = window_text(ev.window)
             self.events.append(text)
-            self._statustext(text)
+            self._ap.statustext(text)
             log.info("%s", text)
         phase = out.setpoints.phase
         if phase is LandingPhase.HAND_BACK:
@@ -519,54 +500,20 @@ class Daemon:
         if self._decisions is not None:
             self._decisions.write(state, out, sent)
 
-    # -- commands to the autopilot ------------------------------------------------------------
-
-    def _statustext(self, text: str, severity: int = SEVERITY_INFO) -> None:
-        """WARNING where the operator must act (hand-back, no plan), INFO for progress."""
-        if self.session is None or self.session.link_state is not LinkState.CONNECTED:
-            return
-        self._chunk_id = self._chunk_id % 65535 + 1
-        for msg in statustext_chunks(text, self._chunk_id, severity):
-            self._spawn(self.session.send(msg), "statustext")
-
-    async def _set_mode(self, mode: int, why: str) -> CommandResult:
-        assert self.session is not None
-        result = await self.session.commands.send_command_long(
-            mav.MAV_CMD_DO_SET_MODE, float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(mode))
-        log.info("%s: mode %d -> %s", why, mode, result.name)
-        return result
+    async def _land_start(self) -> None:
+        if not await self._ap.land_start():
+            self._final_phase = FinalPhasePolicy.COMPANION
 
     async def _hand_back(self, reason: str, again: bool = True) -> None:
-        hand_back = ps.hand_back_of(self.values)
-        self._statustext(f"crosswind: hand-back ({hand_back.value}): {reason}"[:150],
-                         SEVERITY_WARNING)
-        mode = HAND_BACK_MODE.get(hand_back)
-        if mode is not None:
-            result = await self._set_mode(mode, f"hand-back {hand_back.value}")
-            if result is CommandResult.ACCEPTED:
-                self._hand_back_owed = None
-                return
-            log.error("hand-back to mode %d not accepted (%s)", mode, result.name)
-            self._statustext(f"crosswind: hand-back to mode {mode} {result.name.lower()}: the "
-                             "autopilot holds crosswind's last setpoints", SEVERITY_WARNING)
-            if result is not CommandResult.TIMEOUT:
-                return  # the autopilot answered and refused: its decision, not a lost request
-            self._hand_back_owed = reason
-            if (again and self.session is not None
-                    and self.session.link_state is LinkState.CONNECTED and not self._tlm_lost):
-                # The link came back while the attempts were lost in the dark: no link-back
-                # event is left to trigger the retry, so retry now (once).
-                self._hand_back_owed = None
-                await self._hand_back(reason, again=False)
+        await self._ap.hand_back(ps.hand_back_of(self.values), reason, again)
 
-    async def _land_start(self) -> None:
-        assert self.session is not None
-        result = await self.session.commands.send_command_long(mav.MAV_CMD_DO_LAND_START)
-        log.info("DO_LAND_START: %s", result.name)
-        if result is not CommandResult.ACCEPTED:
-            self._statustext("crosswind: DO_LAND_START refused: continuing by setpoints",
-                             SEVERITY_WARNING)
-            self._final_phase = FinalPhasePolicy.COMPANION
+    @property
+    def _hand_back_owed(self) -> str | None:  # for the tests
+        return self._ap.owed
+
+    def _link_both_ways(self) -> bool:
+        return (self.session is not None and self.session.link_state is LinkState.CONNECTED
+                and not self._tlm_lost)
 
 
 __all__ = ["Daemon"]

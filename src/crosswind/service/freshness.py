@@ -9,10 +9,13 @@ No clock and no I/O here: the daemon feeds counts and its own time, every 100 ms
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
-__all__ = ["UPLINK", "Freshness"]
+__all__ = ["UPLINK", "WATCHED", "Freshness"]
 
 UPLINK = "uplink (setpoint ACKs)"
+#: the inputs that must keep coming while commanding (TelemetryAssembler.accepted)
+WATCHED = ("position", "attitude", "airspeed")
 
 
 class Freshness:
@@ -59,3 +62,21 @@ class Freshness:
             if now_s - since > timeout_s:
                 return name
         return None
+
+    def check(self, now_s: float, timeout_s: float, accepted: Mapping[str, float],
+              uplink: tuple[int, int] | None, *, commanding: bool, home_missing: bool
+              ) -> str | None:
+        """One look (every 100 ms): observe the inputs' counts and the uplink's (sent,
+        acknowledged), and while commanding name what has stalled: an input, the uplink, or
+        the autopilot's HOME_POSITION that relative altitudes need."""
+        for name in WATCHED:
+            self.observe(name, accepted.get(name, 0), now_s)
+        if uplink is not None:
+            self.observe_uplink(*uplink, now_s)
+        if not commanding:
+            return None
+        stale = self.stale(now_s, timeout_s, (*WATCHED, UPLINK))
+        if stale is None and home_missing and self.engaged_for(now_s) > timeout_s:
+            stale = "HOME_POSITION"
+        return stale
+

@@ -318,7 +318,7 @@ class MissionLanding:
                     spec_from_mission(items, self.base, home_amsl_m=daemon.home_amsl_m)
             except (MissionPatternError, MavlinkError) as exc:
                 log.warning("mission landing pattern: %s", exc)
-                daemon._statustext(f"crosswind: {exc}"[:150], SEVERITY_WARNING)
+                daemon._ap.statustext(f"crosswind: {exc}"[:150], SEVERITY_WARNING)
             else:
                 log.info("mission landing pattern: usable (home %s)", daemon.home_amsl_m)
         daemon._spawn(check(), "mission check")
@@ -348,7 +348,7 @@ def _decline(daemon: Daemon, why: str) -> None:
     without targets loiters where GUIDED was entered; the operator re-selects GUIDED (a mode
     change, which the engagement machine needs to engage again) after fixing the mission."""
     log.error("not engaging: %s", why)
-    daemon._statustext(f"crosswind: not engaging: {why}"[:150], SEVERITY_WARNING)
+    daemon._ap.statustext(f"crosswind: not engaging: {why}"[:150], SEVERITY_WARNING)
     if daemon.engagement.phase is Engagement.ACTIVE:
         daemon.engagement = dataclasses.replace(daemon.engagement, phase=Engagement.PASSIVE)
 
