@@ -132,3 +132,17 @@ def test_a_bad_required_file_is_reported_once(cfgdir) -> None:
     with pytest.raises(ConfigError) as err:
         load_config(p)
     assert err.value.problems == [f"{p}: landing.pattern: 5: must be a file path"]
+
+
+def test_final_phase_autopilot_is_refused_with_the_mission_source(cfgdir) -> None:
+    # ArduPlane's DO_LAND_START jumps to the nearest DO_LAND_START: with the pattern taken
+    # from the mission that is the pattern's own, before A (the whole pattern flown again)
+    p = _write(cfgdir, "landing: {pattern: landing/paper_table6.yaml, aircraft: aircraft.yaml,"
+                       " source: mission}\npolicies: {final_phase: autopilot}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(p)
+    assert err.value.problems == [
+        f"{p}: policies.final_phase: 'autopilot': cannot go with landing.source mission: "
+        "ArduPlane's DO_LAND_START would jump to the pattern's own DO_LAND_START, before A, "
+        "and fly the whole pattern again in AUTO; use final_phase companion, or a file source "
+        "with a separate DO_LAND_START + NAV_LAND mission"]

@@ -23,7 +23,9 @@ from test_daemon_fakes import (
 )
 
 from crosswind.guidance.landing.spec import LandingSpec
+from crosswind.mavlink.codec import dialect
 from crosswind.mavlink.mission import MissionItem
+from crosswind.mavlink.params import ParamStore
 from crosswind.service.config import LandingSource
 from crosswind.service.daemon import Daemon
 from crosswind.service.engagement import Engagement
@@ -198,6 +200,44 @@ def test_discovery_check_before_home_still_reports_a_bad_item(tmp_path: Path) ->
         await f.fly(0.125)
         assert ("crosswind: mission item 4 (DO_CHANGE_SPEED): param1 (speed type) must be 0 "
                 "(airspeed), got 1" in f.plane.statustexts())
+        assert await f.stop() == 0
+
+    asyncio.run(scenario())
+
+
+def test_cw_final_pol_1_is_refused_with_the_mission_source(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        f = mission_flight(tmp_path)
+        await f.start()
+        await f.fly(1.0)
+        f.param_set("CW_FINAL_POL", 1.0)
+        await f.fly(0.25)
+        assert f.param_values("CW_FINAL_POL") == [0.0]  # refused: the old value echoed
+        assert "CW_FINAL_POL refused: not with a mission source" in f.plane.statustexts()
+        assert await f.stop() == 0
+
+    asyncio.run(scenario())
+
+
+def test_a_stored_cw_final_pol_1_with_the_mission_source_never_sends_do_land_start(
+        tmp_path: Path) -> None:
+    # set before the source was switched to mission: at G the landing stays with the
+    # companion instead of jumping to the pattern's own DO_LAND_START (back to A)
+    ParamStore(tmp_path / "params.json").save({"CW_FINAL_POL": 1.0})
+
+    async def scenario() -> None:
+        f = mission_flight(tmp_path)
+        f.plane.frozen = False  # flown to the runway this time
+        await f.start()
+        await f.fly(1.0)
+        await enter_guided(f)
+        await f.fly(400.0, until=lambda: phase(f) is not Engagement.ACTIVE)
+        await f.fly(1.0)
+        assert [m for m in f.plane.of_type("COMMAND_LONG")
+                if m.command == dialect.MAV_CMD_DO_LAND_START] == []
+        assert ("crosswind: no DO_LAND_START with a mission source: flaring by setpoints"
+                in f.plane.statustexts())
+        assert phase(f) is Engagement.COMPLETE  # landed by setpoints
         assert await f.stop() == 0
 
     asyncio.run(scenario())

@@ -49,6 +49,14 @@ class LandingSource(enum.Enum):
     MISSION = "mission"  # the autopilot's mission after DO_LAND_START, fetched per engagement
 
 
+#: why final_phase autopilot cannot go with landing.source mission (ArduPlane's
+#: jump_to_landing_sequence goes to the nearest DO_LAND_START: the pattern's own, before A)
+MISSION_AND_LAND_START = (
+    "cannot go with landing.source mission: ArduPlane's DO_LAND_START would jump to the "
+    "pattern's own DO_LAND_START, before A, and fly the whole pattern again in AUTO; use "
+    "final_phase companion, or a file source with a separate DO_LAND_START + NAV_LAND mission")
+
+
 class StartupPolicy(enum.Enum):
     REPLAN = "replan"  # aircraft already in GUIDED at start: plan a fresh entry from its state
     HAND_BACK = "hand_back"  # ... or apply the hand-back and wait for the pilot
@@ -247,6 +255,9 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
         r.fail("landing.waypoints", None, "needed with source wpl")
     if landing_source is not LandingSource.WPL and "waypoints" in ld:
         r.fail("landing.waypoints", ld["waypoints"], "used only with source wpl")
+    if (landing_source is LandingSource.MISSION
+            and pol.final_phase is FinalPhasePolicy.AUTOPILOT):
+        r.fail("policies.final_phase", "autopilot", MISSION_AND_LAND_START)
 
     lg = r.section(data, "logging", {"level", "tlog", "decisions"})
     level = lg.get("level", "info")

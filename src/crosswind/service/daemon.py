@@ -347,6 +347,8 @@ class Daemon:
         spec = next(s for s in self.specs if s.name == name)
         if name == "CW_ENABLE":
             self._fire(Trigger.ENABLED if new >= 0.5 else Trigger.DISABLED)
+        if name == "CW_FINAL_POL" and new >= 0.5 and self.mission is not None:
+            return ApplyDecision(ApplyOutcome.REFUSED, "not with a mission source")
         apply = ps.ENCODER_PARAMS.get(name)
         if apply is not None and self.encoder is not None:
             # LIVE means now: the running stream must not keep the values of its engagement.
@@ -501,7 +503,12 @@ class Daemon:
             self._decisions.write(state, out, sent)
 
     async def _land_start(self) -> None:
-        if not await self._ap.land_start():
+        # With the pattern from the mission, ArduPlane's nearest DO_LAND_START is the pattern's
+        # own, before A (a CW_FINAL_POL 1 stored before the source was changed gets here).
+        if self.mission is not None:
+            self._ap.statustext("crosswind: no DO_LAND_START with a mission source: flaring "
+                                "by setpoints", SEVERITY_WARNING)
+        if self.mission is not None or not await self._ap.land_start():
             self._final_phase = FinalPhasePolicy.COMPANION
 
     async def _hand_back(self, reason: str, again: bool = True) -> None:
