@@ -1,7 +1,7 @@
 """systemd notification (sd_notify) without a libsystemd dependency.
 
-READY=1 once the daemon is serving, WATCHDOG=1 from the guidance loop (so a stuck loop is
-restarted by WatchdogSec), STATUS= for `systemctl status`, STOPPING=1 on shutdown. Outside
+READY=1 once the daemon is serving, WATCHDOG=1 from its 100 ms supervisor task (so a stuck
+event loop is restarted by WatchdogSec), STATUS= for `systemctl status`, STOPPING=1 on shutdown. Outside
 systemd (no NOTIFY_SOCKET) every call is a cheap no-op.
 """
 
@@ -43,7 +43,7 @@ class SdNotifier:
         try:
             self._sock.sendto("\n".join(fields).encode(), self._addr)
         except OSError:
-            # systemd gone or socket full: never take the guidance loop down for a notification.
+            # systemd gone or socket full: never take the event loop down for a notification.
             return False
         return True
 
