@@ -122,6 +122,8 @@ def outcome(flight: Flight) -> str | None:
         if "window at G:" in line:
             if line.endswith(": go around"):
                 return "went around"
+            if line.endswith(": hand back"):
+                continue  # the last attempt missed: the hand-back line follows
             met = True
         if met and "landed and stopped" in line:
             return "landed"

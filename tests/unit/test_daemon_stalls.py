@@ -141,6 +141,8 @@ def test_a_landing_that_gives_up_leaves_its_climb_out_not_the_approach(tmp_path:
         assert last[CHANGE_ALTITUDE].z == pytest.approx(28.0, abs=0.05)
         assert last[CHANGE_HEADING].param2 == pytest.approx(0.0, abs=5.0)  # straight ahead
         assert any("hand-back to mode 12 failed" in t for t in warnings(f))
+        assert any(t.startswith("window at G:") and t.endswith(": hand back")
+                   for t in f.plane.statustexts())  # not "go around": it was the last attempt
         await f.stop()
 
     run(scenario)

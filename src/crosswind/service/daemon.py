@@ -482,7 +482,7 @@ class Daemon:
         for ev in out.events:
             text = f"crosswind: {ev.phase_from.value} -> {ev.phase_to.value}: {ev.reason}"
             if ev.window is not None:
-                text = window_text(ev.window)
+                text = window_text(ev.window, ev.phase_to is LandingPhase.HAND_BACK)
             self.events.append(text)
             self._ap.statustext(text)
             log.info("%s", text)

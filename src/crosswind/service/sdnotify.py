@@ -1,8 +1,8 @@
 """systemd notification (sd_notify) without a libsystemd dependency.
 
 READY=1 once the daemon is serving, WATCHDOG=1 from its 100 ms supervisor task (so a stuck
-event loop is restarted by WatchdogSec), STATUS= for `systemctl status`, STOPPING=1 on shutdown. Outside
-systemd (no NOTIFY_SOCKET) every call is a cheap no-op.
+event loop is restarted by WatchdogSec), STATUS= for `systemctl status`, STOPPING=1 on
+shutdown. Outside systemd (no NOTIFY_SOCKET) every call is a cheap no-op.
 """
 
 from __future__ import annotations

@@ -28,8 +28,9 @@ def statustext_chunks(text: str, chunk_id: int, severity: int = SEVERITY_INFO) -
             enumerate(chunks)]
 
 
-def window_text(window: Any) -> str:
-    decision = "land" if window.passed else "go around"
+def window_text(window: Any, last_attempt: bool = False) -> str:
+    """The window at G for the ground station; a miss on the last attempt is a hand-back."""
+    decision = "land" if window.passed else ("hand back" if last_attempt else "go around")
     return (f"window at G: lateral {abs(window.lateral_m):.1f} m, height "
             f"{abs(window.height_m):.1f} m, airspeed {abs(window.airspeed_mps):.1f} m/s: "
             f"{decision}")
