@@ -208,7 +208,9 @@ class FakeArduPlane(FakeAutopilot):
             amsl = z if frame == 0 else z + self.home_amsl_m
             self.target_height = amsl - RUNWAY_AMSL_M
         else:
-            if int(msg.param1) != 0 or not AIRSPEED_MIN <= msg.param2 <= AIRSPEED_MAX:
+            lo = self.params.get("AIRSPEED_MIN", AIRSPEED_MIN)
+            hi = self.params.get("AIRSPEED_MAX", AIRSPEED_MAX)
+            if int(msg.param1) != 0 or not lo <= msg.param2 <= hi:
                 return DENIED
             self.target_airspeed = float(msg.param2)
         return ACCEPTED

@@ -8,7 +8,7 @@ import asyncio
 from pathlib import Path
 
 from test_daemon import at_a, run
-from test_daemon_fakes import GUIDED, Flight
+from test_daemon_fakes import ACCEPTED, CHANGE_SPEED, GUIDED, Flight
 
 from crosswind.mavlink.params import ParamStore
 from crosswind.service.engagement import Engagement
@@ -63,5 +63,28 @@ def test_a_store_that_cannot_be_read_stops_the_daemon_before_it_says_anything(
         assert f.task is not None
         assert await asyncio.wait_for(f.task, 5.0) == 2
         assert f.transport.sent == []
+
+    run(scenario)
+
+
+def test_airspeeds_are_kept_within_the_autopilots_own_limits(tmp_path: Path) -> None:
+    # ArduPlane DENIES a CHANGE_SPEED outside AIRSPEED_MIN..MAX and keeps its old target: an
+    # aircraft file allowing 9 m/s against an autopilot at 10 would lose the slow-down of the
+    # final and pile up refusals towards a hand-back mid-approach
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a(), wind_ned=(0.0, 3.0))
+        f.plane.params.update({"AIRSPEED_MIN": 10.0, "AIRSPEED_MAX": 18.0})
+        await f.start()
+        await f.fly(1.0)
+        await asyncio.sleep(0.05)  # the two PARAM_REQUEST_READs answered
+        assert ("crosswind: aircraft file airspeeds 9-18 m/s outside the autopilot's "
+                "AIRSPEED_MIN..MAX 10-18: kept within them") in f.plane.statustexts()
+        f.plane.set_mode(GUIDED)
+        await f.fly(300.0, until=lambda: f.daemon.engagement.phase is not Engagement.ACTIVE)
+        speeds = [m.param2 for m in f.plane.setpoints() if m.command == CHANGE_SPEED]
+        assert min(speeds) == 10.0  # the flare's slower targets, clamped
+        assert not [r for c, r in f.plane.setpoint_acks if c == CHANGE_SPEED and r != ACCEPTED]
+        assert f.daemon.engagement.phase is Engagement.COMPLETE
+        await f.stop()
 
     run(scenario)

@@ -55,12 +55,16 @@ from crosswind.service.landing_mission import MissionLanding, landing_for
 from crosswind.service.landing_source import LoadedLanding
 from crosswind.service.requests import GUIDED, AutopilotRequests
 from crosswind.service.sdnotify import SdNotifier
-from crosswind.service.setpoints import AltitudeFrame, SetpointEncoder
+from crosswind.service.setpoints import (
+    AltitudeFrame,
+    SetpointEncoder,
+    within_autopilot_airspeeds,
+)
 from crosswind.service.statustext import (
     SEVERITY_WARNING,
     window_text,
 )
-from crosswind.service.telemetry import TelemetryAssembler
+from crosswind.service.telemetry import TelemetryAssembler, subscribe_telemetry
 from crosswind.service.tlog import TlogWriter
 
 log = logging.getLogger("crosswind.daemon")
@@ -117,6 +121,7 @@ class Daemon:
         #: mode is known (the pilot may have taken over while the link was dark)
         self._retry_on_heartbeat: str | None = None
         self._fresh = Freshness()
+        self._ap_airspeeds: tuple[float, float] | None = None  # AIRSPEED_MIN, _MAX, m/s
         self._tasks: set[asyncio.Task[Any]] = set()
         self._decisions: DecisionLog | None = None
         self._tlog: TlogWriter | None = None
@@ -168,18 +173,7 @@ class Daemon:
         session = link.session
         if link.signing is not None and link.codec is not None:
             self._spawn(link.signing.run(link.codec), "signing")
-        # Telemetry is taken from the discovered autopilot only: another vehicle or a tracker
-        # on the same radio link must never be steered on.
-        for kind, handler in (
-            ("GLOBAL_POSITION_INT", self._on_position),
-            ("ATTITUDE", self.assembler.on_attitude),
-            ("VFR_HUD", self.assembler.on_vfr_hud),
-            ("EXTENDED_SYS_STATE", self.assembler.on_extended_sys_state),
-            ("WIND", self.assembler.on_wind),
-            ("DISTANCE_SENSOR", self.assembler.on_distance_sensor),
-            ("HOME_POSITION", self._on_home),
-        ):
-            session.subscribe(kind, self._from_autopilot(handler))
+        subscribe_telemetry(session, self.assembler, self._on_position, self._on_home)
         session.subscribe("HEARTBEAT", self._on_heartbeat)
         session.on_mode(lambda _old, new: self._fire(Trigger.MODE, new))
         session.on_link_state(self._on_link_state)
@@ -299,22 +293,13 @@ class Daemon:
         elif t.action is Action.REQUEST_GUIDED:
             self._spawn(self._ap.set_mode(GUIDED, "requesting GUIDED"), "request GUIDED")
 
-    def _from_autopilot(self, handler: Callable[[Any], Any]) -> Callable[[Any], None]:
-        def filtered(msg: Any) -> None:
-            session = self.session
-            if session is not None and session.target == (msg.get_srcSystem(),
-                                                            msg.get_srcComponent()):
-                handler(msg)
-            else:
-                self.assembler.rejected["not from the autopilot"] += 1
-
-        return filtered
-
     def _on_link_state(self, old: LinkState, new: LinkState) -> None:
         if new is LinkState.LOST:
             self._fire(Trigger.LINK_LOST)
         elif new is LinkState.CONNECTED and old is LinkState.LOST:
             self._retry_on_heartbeat = "link back"  # this heartbeat's mode is not read yet
+        if new is LinkState.CONNECTED and old is LinkState.DISCONNECTED:
+            self._spawn(self._read_airspeed_limits(), "airspeed limits")
         if new is LinkState.CONNECTED:
             # the ground station learns what the log already says: defaults flown, passive
             for text in self._startup_warnings:
@@ -380,6 +365,9 @@ class Daemon:
         self.encoder = ps.make_encoder(
             self.values, settings, AltitudeFrame(self.config.altitude_frame),
             self.home_amsl_m if self.home_amsl_m is not None else math.nan)
+        if self._ap_airspeeds is not None:
+            self.encoder.config = within_autopilot_airspeeds(self.encoder.config,
+                                                             *self._ap_airspeeds)
         assert self.session is not None
         self._refusals_at_engage = self.session.commands.refusals
         self._refusals_pending = False
@@ -501,6 +489,14 @@ class Daemon:
     def _log_decision(self, state: Any, out: ControllerOutput, sent: int) -> None:
         if self._decisions is not None:
             self._decisions.write(state, out, sent)
+
+    async def _read_airspeed_limits(self) -> None:
+        mine = self.landing.limits
+        limits = await self._ap.airspeed_limits(mine.airspeed_min_mps, mine.airspeed_max_mps)
+        if limits is not None:
+            self._ap_airspeeds = limits
+            if self.encoder is not None:
+                self.encoder.config = within_autopilot_airspeeds(self.encoder.config, *limits)
 
     async def _land_start(self) -> None:
         # With the pattern from the mission, ArduPlane's nearest DO_LAND_START is the pattern's

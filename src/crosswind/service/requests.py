@@ -15,8 +15,10 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from crosswind.mavlink.commands import CommandResult
+from crosswind.mavlink.param_client import read_param
 from crosswind.mavlink.session import LinkState, MavlinkSession
 from crosswind.service.config import HandBack
+from crosswind.service.setpoints import airspeed_mismatch
 from crosswind.service.statustext import SEVERITY_INFO, SEVERITY_WARNING, statustext_chunks
 
 __all__ = ["HAND_BACK_MODE", "AutopilotRequests"]
@@ -79,6 +81,26 @@ class AutopilotRequests:
             # event is left to trigger the retry, so retry now (once).
             self.owed = None
             await self.hand_back(hand_back, reason, again=False)
+
+    async def airspeed_limits(self, file_lo_mps: float, file_hi_mps: float
+                              ) -> tuple[float, float] | None:
+        """The autopilot's AIRSPEED_MIN and AIRSPEED_MAX (ARSPD_FBW_MIN / _MAX before
+        ArduPlane 4.5), m/s, said when the aircraft file's range is not inside them; None
+        when neither pair answers."""
+        session = self._session_of()
+        if session is None:
+            return None
+        for names in (("AIRSPEED_MIN", "AIRSPEED_MAX"), ("ARSPD_FBW_MIN", "ARSPD_FBW_MAX")):
+            lo = await read_param(session, names[0])
+            hi = await read_param(session, names[1]) if lo is not None else None
+            if lo is not None and hi is not None and 0.0 < lo <= hi:
+                text = airspeed_mismatch(file_lo_mps, file_hi_mps, lo, hi)
+                if text is not None:
+                    log.warning("%s", text)
+                    self.statustext(text, SEVERITY_WARNING)
+                return lo, hi
+        log.info("the autopilot's airspeed limits were not read: the aircraft file's are used")
+        return None
 
     async def land_start(self) -> bool:
         """DO_LAND_START: True if the autopilot took over the landing."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 MAV_CMD_GUIDED_CHANGE_SPEED = 43000
 MAV_CMD_GUIDED_CHANGE_ALTITUDE = 43001
@@ -162,3 +162,22 @@ class SetpointEncoder:
             out.append(CommandRequest(MAV_CMD_GUIDED_CHANGE_SPEED, SPEED_TYPE_AIRSPEED, speed, 0.0))
             self._last[MAV_CMD_GUIDED_CHANGE_SPEED] = (speed, now_s)
         return out
+
+
+def within_autopilot_airspeeds(config: EncoderConfig, lo_mps: float, hi_mps: float
+                               ) -> EncoderConfig:
+    """The airspeed clamp narrowed to the autopilot's AIRSPEED_MIN..MAX: ArduPlane DENIES a
+    CHANGE_SPEED outside them (and keeps its old target), so none is sent there."""
+    return replace(config, airspeed_min_mps=max(config.airspeed_min_mps, lo_mps),
+                   airspeed_max_mps=min(config.airspeed_max_mps, hi_mps))
+
+
+def airspeed_mismatch(file_lo_mps: float, file_hi_mps: float, lo_mps: float, hi_mps: float
+                      ) -> str | None:
+    """What to tell the operator when the aircraft file's airspeed range is not inside the
+    autopilot's (None when it is)."""
+    if lo_mps <= file_lo_mps and file_hi_mps <= hi_mps:
+        return None
+    return (f"crosswind: aircraft file airspeeds {file_lo_mps:g}-{file_hi_mps:g} m/s outside "
+            f"the autopilot's AIRSPEED_MIN..MAX {lo_mps:g}-{hi_mps:g}: kept within them")
+

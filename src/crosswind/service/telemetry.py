@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -156,3 +157,31 @@ class TelemetryAssembler:
         """Forget the track (autopilot reboot: time and position may restart)."""
         self.last = None
         self.range_m, self.range_time_s = None, -math.inf
+
+
+def subscribe_telemetry(session: Any, assembler: TelemetryAssembler,
+                        on_position: Callable[[Any], None],
+                        on_home: Callable[[Any], None]) -> None:
+    """Feed ``assembler`` (and the two handlers) from the discovered autopilot only: another
+    vehicle or a tracker on the same radio link must never be steered on."""
+
+    def from_autopilot(handler: Callable[[Any], Any]) -> Callable[[Any], None]:
+        def filtered(msg: Any) -> None:
+            if session.target == (msg.get_srcSystem(), msg.get_srcComponent()):
+                handler(msg)
+            else:
+                assembler.rejected["not from the autopilot"] += 1
+
+        return filtered
+
+    for kind, handler in (
+        ("GLOBAL_POSITION_INT", on_position),
+        ("ATTITUDE", assembler.on_attitude),
+        ("VFR_HUD", assembler.on_vfr_hud),
+        ("EXTENDED_SYS_STATE", assembler.on_extended_sys_state),
+        ("WIND", assembler.on_wind),
+        ("DISTANCE_SENSOR", assembler.on_distance_sensor),
+        ("HOME_POSITION", on_home),
+    ):
+        session.subscribe(kind, from_autopilot(handler))
+

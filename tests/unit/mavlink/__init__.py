@@ -70,6 +70,8 @@ class FakeAutopilot:
     #: (message type, seq) requests to ignore once (simulated loss).
     drop_once: set[tuple[str, int]] = field(default_factory=set)
     received: list[Any] = field(default_factory=list)
+    #: parameters a PARAM_REQUEST_READ by id gets (an unknown id: no answer, as ArduPilot)
+    params: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.codec = MavCodec(self.system_id, self.component_id)
@@ -120,6 +122,13 @@ class FakeAutopilot:
             return dialect.MAVLink_command_ack_message(
                 msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
             )
+        if kind == "PARAM_REQUEST_READ" and msg.param_index == -1:
+            name = msg.param_id
+            if name not in self.params:
+                return None
+            return dialect.MAVLink_param_value_message(
+                name.encode("ascii"), self.params[name], dialect.MAV_PARAM_TYPE_INT16,
+                len(self.params), list(self.params).index(name))
         if kind in ("MISSION_REQUEST_LIST", "MISSION_REQUEST_INT"):
             seq = msg.seq if kind == "MISSION_REQUEST_INT" else -1
             if (kind, seq) in self.drop_once:
