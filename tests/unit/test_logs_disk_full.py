@@ -82,7 +82,8 @@ def test_received_message_with_a_full_tlog_raises_nothing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
     writer, full = full_tlog(tmp_path, monkeypatch)
-    msg = SimpleNamespace(get_msgbuf=lambda: bytearray(b"\xfd attitude"))
+    msg = SimpleNamespace(get_msgbuf=lambda: bytearray(b"\xfd attitude"),
+                          get_type=lambda: "ATTITUDE")
     writer.on_message(msg)
     writer.on_message(msg)
     assert full.writes == 1
@@ -130,3 +131,19 @@ def test_decision_log_on_a_full_disk_stops_with_one_error(
     assert full.writes == 1
     (error,) = errors(caplog)
     assert "decision log" in error and "stopped" in error and "No space left on device" in error
+
+
+def test_the_tlog_is_private_and_never_holds_a_signing_key(tmp_path: Path) -> None:
+    from crosswind.mavlink.codec import MavCodec, dialect
+
+    writer = TlogWriter(tmp_path / "flight.tlog")
+    gcs = MavCodec(255, 190)
+    secret = bytes(range(32))
+    for msg in (dialect.MAVLink_setup_signing_message(1, 191, secret, 123),
+                dialect.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3)):
+        (decoded,) = MavCodec(1, 191).feed(gcs.encode(msg))
+        writer.on_message(decoded)
+    writer.close()
+    data = (tmp_path / "flight.tlog").read_bytes()
+    assert secret not in data and len(data) > 0  # the heartbeat is there, the key is not
+    assert (tmp_path / "flight.tlog").stat().st_mode & 0o777 == 0o600

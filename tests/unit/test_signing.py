@@ -12,6 +12,7 @@ import asyncio
 import dataclasses
 import hashlib
 import logging
+import os
 from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,7 @@ def run(scenario: Callable[[], Awaitable[None]]) -> None:
 def write_key(path: Path, data: bytes, mode: int = 0o600) -> Path:
     path.write_bytes(data)
     path.chmod(mode)
+    os.utime(path, (T0 - 3600.0, T0 - 3600.0))  # written an hour before the tests' "now"
     return path
 
 
@@ -449,3 +451,72 @@ def test_a_bad_next_key_file_is_logged_and_ignored(tmp_path: Path,
         codec = link.make_codec(1, 191)
     assert codec.next_key is None
     assert "signing_key_file (next key)" in caplog.text and "mode 0644" in caplog.text
+
+
+# -- the signing audit (h10): downgrade, replayed rotation, exit margin, no real-time clock --------
+
+
+def _codec(require_signed: bool = False) -> SigningCodec:
+    codec = SigningCodec(1, 191)
+    codec.setup_signing(KEY, 0, signing_timestamp_now(T0),
+                        accept_unsigned=accept_unsigned(require_signed), wall_clock=None)
+    return codec
+
+
+def _heartbeat(sender: MavCodec) -> bytes:
+    return sender.encode(dialect.MAVLink_heartbeat_message(
+        dialect.MAV_TYPE_FIXED_WING, dialect.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 15, 4, 3))
+
+
+def test_a_sender_seen_signing_cannot_be_impersonated_unsigned() -> None:
+    # require_signed off: unsigned telemetry is accepted from a plane that does not sign; but
+    # once 1/1 has signed, an unsigned HEARTBEAT claiming to be 1/1 is a spoof (or a downgrade)
+    codec = _codec()
+    plain = MavCodec(1, 1)
+    assert len(codec.feed(_heartbeat(plain))) == 1
+    signer = MavCodec(1, 1)
+    signer.setup_signing(KEY, 0, signing_timestamp_now(T0), wall_clock=None)
+    assert len(codec.feed(_heartbeat(signer))) == 1
+    assert codec.feed(_heartbeat(plain)) == []
+    assert codec.refusals == {Refusal(1, 1, "HEARTBEAT", "unsigned from a sender that signs"): 1}
+    other = MavCodec(2, 1)  # another vehicle that never signed: policy as before
+    assert len(codec.feed(_heartbeat(other))) == 1
+    radio = plain.encode(dialect.MAVLink_radio_status_message(200, 190, 100, 90, 80, 0, 0))
+    assert len(codec.feed(radio)) == 1  # radios cannot sign, whoever they claim to be
+
+
+def test_a_replayed_frame_under_the_next_key_does_not_rotate() -> None:
+    # the next key was already used on the air (a bench test): a recording of it must not move
+    # crosswind off the key the autopilot still signs with
+    codec = _codec(require_signed=True)
+    codec.set_next_key(OTHER_KEY)
+    old = MavCodec(1, 1)
+    old.setup_signing(OTHER_KEY, 0, signing_timestamp_now(T0 - 30 * 86400), wall_clock=None)
+    assert codec.feed(_heartbeat(old)) == []
+    assert codec.rotations == 0 and codec.next_key == OTHER_KEY
+    current = MavCodec(1, 1)
+    current.setup_signing(OTHER_KEY, 0, signing_timestamp_now(T0), wall_clock=None)
+    assert len(codec.feed(_heartbeat(current))) == 1
+    assert codec.rotations == 1
+
+
+def test_a_clean_exit_keeps_the_minute_reserved_ahead(tmp_path: Path) -> None:
+    # after a restart, a recording made up to a minute before the exit must still be refused
+    async def scenario() -> None:
+        f = signed_flight(tmp_path)
+        await f.start()
+        await f.fly(1.0)
+        last = codec_of(f).signing_timestamp
+        assert await f.stop() == 0
+        stored = signing.TimestampStore(tmp_path / "state" / "signing-timestamp").load()
+        assert stored >= last + int(signing.RESERVE_S * 100_000)
+
+    run(scenario)
+
+
+def test_without_a_clock_or_a_store_the_start_is_no_earlier_than_the_key_file(
+        tmp_path: Path) -> None:
+    key_file = write_key(tmp_path / "signing.key", KEY)  # written at T0 - 1 h
+    link = signing.LinkSigning(KEY, False, signing.TimestampStore(tmp_path / "none"),
+                               clock=lambda: 0.0, key_path=key_file)  # a board at 1970
+    assert link.start_timestamp() == signing_timestamp_now(T0 - 3600.0)

@@ -31,7 +31,8 @@ from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as dialect
 
-__all__ = ["CodecCounters", "MavCodec", "MavMessage", "dialect", "signing_timestamp_now"]
+__all__ = ["NEW_STREAM_WINDOW", "CodecCounters", "MavCodec", "MavMessage", "dialect",
+           "signing_timestamp_now"]
 
 #: pymavlink's message base class. pymavlink ships no type information, so for mypy this is Any.
 MavMessage: TypeAlias = Any
@@ -43,7 +44,8 @@ _IFLAG_SIGNED = 0x01
 #: 1 Jan 2015 00:00 UTC, the epoch of the signing timestamp (units of 10 microseconds).
 _SIGNING_EPOCH = 1_420_070_400
 #: A new stream may start at most one minute behind our own timestamp (signing spec).
-_NEW_STREAM_WINDOW = 60 * 100_000
+#: a new signing stream may lag our timestamp by at most this (10 us units: one minute)
+NEW_STREAM_WINDOW = 60 * 100_000
 
 
 def signing_timestamp_now(wall_time: float | None = None) -> int:
@@ -243,7 +245,7 @@ class MavCodec:
         ours = self._tx.signing.timestamp
         last = signing.streams.get(stream)
         if (last is not None and stamp <= last) or (
-            last is None and stamp + _NEW_STREAM_WINDOW < ours
+            last is None and stamp + NEW_STREAM_WINDOW < ours
         ):
             self.counters.rx_bad_signature += 1  # replayed or stale
             return False

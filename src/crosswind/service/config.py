@@ -70,7 +70,7 @@ class MavlinkConfig:
     heartbeat_timeout_s: float = 3.0
     telemetry_rate_hz: float = 20.0
     signing_key_file: pathlib.Path | None = None
-    signing_passphrase: str | None = None
+    signing_passphrase: str | None = field(default=None, repr=False)  # a secret: never shown
     require_signed: bool = False
 
 

@@ -28,6 +28,7 @@ with that key switches crosswind to it both ways (docs/security.md, section 5).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hashlib
 import hmac
 import logging
@@ -41,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from crosswind.atomicfile import atomic_write_text
-from crosswind.mavlink.codec import MavCodec, dialect, signing_timestamp_now
+from crosswind.mavlink.codec import NEW_STREAM_WINDOW, MavCodec, dialect, signing_timestamp_now
 from crosswind.service.config import ConfigError, DaemonConfig
 
 __all__ = [
@@ -249,6 +250,9 @@ class SigningCodec(MavCodec):
         self._key = b""
         self._next_key: bytes | None = None
         self._options: dict[str, Any] = {}
+        #: senders seen signing: their unsigned frames are a downgrade, refused whatever the
+        #: require_signed policy (a spoofed unsigned HEARTBEAT or position must not steer us)
+        self._signing_peers: set[tuple[int, int]] = set()
 
     def setup_signing(
         self,
@@ -283,11 +287,20 @@ class SigningCodec(MavCodec):
 
     def _signature_ok(self, frame: bytearray, msg_id: int, signed: bool) -> bool:
         nxt = self._next_key
-        if signed and nxt is not None and _digest_ok(nxt, frame):
-            self._rotate(nxt, frame[5], frame[6])
-        if super()._signature_ok(frame, msg_id, signed):
+        sender = (frame[5], frame[6])
+        if (signed and nxt is not None and _digest_ok(nxt, frame)
+                and _timestamp(frame) + NEW_STREAM_WINDOW >= self.signing_timestamp):
+            # a current frame under the next key: a replay of an old one must not rotate us
+            # off the key the autopilot still uses
+            self._rotate(nxt, *sender)
+        downgrade = not signed and sender in self._signing_peers and msg_id not in ALWAYS_UNSIGNED
+        if not downgrade and super()._signature_ok(frame, msg_id, signed):
+            if signed:
+                self._signing_peers.add(sender)
             return True
-        if not signed:
+        if downgrade:
+            reason = "unsigned from a sender that signs"
+        elif not signed:
             reason = "unsigned"
         elif _digest_ok(self._key, frame):
             reason = "replayed or stale timestamp"
@@ -338,6 +351,7 @@ class LinkSigning:
     check_interval_s: float = 1.0
     next_key_path: Path | None = None
     source: Path = field(default_factory=Path)
+    key_path: Path | None = None  # the key file (its mtime floors the start timestamp)
     _next_seen: tuple[int, int, int] | None = field(default=None, init=False, repr=False)
 
     @classmethod
@@ -349,11 +363,18 @@ class LinkSigning:
         return cls(key, cfg.mavlink.require_signed,
                    TimestampStore(cfg.state_dir / "signing-timestamp"), clock=wall_clock,
                    check_interval_s=CHECK_INTERVAL_S, source=cfg.source,
-                   next_key_path=None if key_file is None else Path(f"{key_file}.next"))
+                   next_key_path=None if key_file is None else Path(f"{key_file}.next"),
+                   key_path=key_file)
 
     def start_timestamp(self) -> int:
-        """Later than every timestamp a previous process can have sent (module docstring)."""
-        return max(signing_timestamp_now(self.clock()), self.store.load() + 1)
+        """Later than every timestamp a previous process can have sent (module docstring),
+        and never before the key file was written: a board without a real-time clock that
+        lost its timestamp store would otherwise start near 0 and accept any old recording."""
+        floor = 0
+        with contextlib.suppress(OSError):
+            if self.key_path is not None:
+                floor = signing_timestamp_now(self.key_path.stat().st_mtime)
+        return max(signing_timestamp_now(self.clock()), self.store.load() + 1, floor)
 
     def make_codec(self, system_id: int, component_id: int) -> SigningCodec:
         codec = SigningCodec(system_id, component_id)
@@ -381,7 +402,9 @@ class LinkSigning:
                     reserved = now + reserve
                     self._save(reserved)
         finally:
-            self._save(codec.signing_timestamp + _UNITS_PER_S)
+            # never below what was reserved: a restart must not reuse (or let a recording
+            # replay) a timestamp up to a minute old
+            self._save(max(reserved, codec.signing_timestamp + reserve))
 
     def poll_next_key(self, codec: SigningCodec) -> None:
         """Load ``next_key_path`` when it appears or changes (same rules as the key file)."""
@@ -419,5 +442,9 @@ class LinkSigning:
 
 def timestamp_of(frame: bytes) -> int:
     """The signing timestamp of one signed MAVLink 2 frame (tests, diagnostics)."""
+    return _timestamp(frame)
+
+
+def _timestamp(frame: bytes | bytearray) -> int:
     low, high = struct.unpack_from("<IH", frame, len(frame) - 12)
     return int(low | (high << 32))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import struct
 import time
 from pathlib import Path
@@ -25,7 +26,9 @@ class TlogWriter:
     def __init__(self, path: Path, wall_clock: Any = time.time) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._file: BinaryIO | None = path.open("ab")
+        # 0600: the log holds every parameter and signed frame of the flight
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        self._file: BinaryIO | None = os.fdopen(fd, "ab")
         self._clock = wall_clock
 
     def write(self, packet: bytes) -> None:
@@ -46,6 +49,8 @@ class TlogWriter:
 
     def on_message(self, msg: Any) -> None:
         """Session subscriber ("*"): log a received message's original bytes."""
+        if msg.get_type() == "SETUP_SIGNING":
+            return  # it carries a secret key in clear (MAVLink signing spec, "Logging")
         buf = msg.get_msgbuf()
         if buf:
             self.write(bytes(buf))
