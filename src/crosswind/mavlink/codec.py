@@ -32,7 +32,7 @@ from typing import Any, TypeAlias
 from pymavlink.dialects.v20 import ardupilotmega as dialect
 
 __all__ = ["NEW_STREAM_WINDOW", "CodecCounters", "MavCodec", "MavMessage", "dialect",
-           "signing_timestamp_now"]
+           "signed_frame_timestamp", "signing_timestamp_now"]
 
 #: pymavlink's message base class. pymavlink ships no type information, so for mypy this is Any.
 MavMessage: TypeAlias = Any
@@ -46,6 +46,13 @@ _SIGNING_EPOCH = 1_420_070_400
 #: A new stream may start at most one minute behind our own timestamp (signing spec).
 #: a new signing stream may lag our timestamp by at most this (10 us units: one minute)
 NEW_STREAM_WINDOW = 60 * 100_000
+
+
+def signed_frame_timestamp(frame: bytes | bytearray) -> int:
+    """The 48-bit signing timestamp of one signed MAVLink 2 frame (before the 6-byte
+    signature, after the link id)."""
+    low, high = struct.unpack_from("<IH", frame, len(frame) - 12)
+    return int(low | (high << 32))
 
 
 def signing_timestamp_now(wall_time: float | None = None) -> int:
@@ -239,8 +246,7 @@ class MavCodec:
             self.counters.rx_bad_signature += 1
             return False
         link_id = frame[-13]
-        low, high = struct.unpack_from("<IH", frame, len(frame) - 12)
-        stamp = low | (high << 32)
+        stamp = signed_frame_timestamp(frame)
         stream = (link_id, frame[5], frame[6])
         ours = self._tx.signing.timestamp
         last = signing.streams.get(stream)

@@ -33,7 +33,6 @@ import hashlib
 import hmac
 import logging
 import stat
-import struct
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -42,7 +41,13 @@ from pathlib import Path
 from typing import Any
 
 from crosswind.atomicfile import atomic_write_text
-from crosswind.mavlink.codec import NEW_STREAM_WINDOW, MavCodec, dialect, signing_timestamp_now
+from crosswind.mavlink.codec import (
+    NEW_STREAM_WINDOW,
+    MavCodec,
+    dialect,
+    signed_frame_timestamp,
+    signing_timestamp_now,
+)
 from crosswind.service.config import ConfigError, DaemonConfig
 
 __all__ = [
@@ -289,7 +294,7 @@ class SigningCodec(MavCodec):
         nxt = self._next_key
         sender = (frame[5], frame[6])
         if (signed and nxt is not None and _digest_ok(nxt, frame)
-                and _timestamp(frame) + NEW_STREAM_WINDOW >= self.signing_timestamp):
+                and signed_frame_timestamp(frame) + NEW_STREAM_WINDOW >= self.signing_timestamp):
             # a current frame under the next key: a replay of an old one must not rotate us
             # off the key the autopilot still uses
             self._rotate(nxt, *sender)
@@ -440,11 +445,5 @@ class LinkSigning:
             log.error("saving the signing timestamp to %s failed: %s", self.store.path, exc)
 
 
-def timestamp_of(frame: bytes) -> int:
-    """The signing timestamp of one signed MAVLink 2 frame (tests, diagnostics)."""
-    return _timestamp(frame)
-
-
-def _timestamp(frame: bytes | bytearray) -> int:
-    low, high = struct.unpack_from("<IH", frame, len(frame) - 12)
-    return int(low | (high << 32))
+#: the signing timestamp of one signed frame (tests, diagnostics)
+timestamp_of = signed_frame_timestamp
