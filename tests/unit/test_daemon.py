@@ -14,6 +14,7 @@ import asyncio
 import json
 import math
 from collections.abc import Awaitable, Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +103,26 @@ def test_discovery_heartbeats_as_the_companion_and_requests_the_telemetry_rates(
             (7, 191, dialect.MAV_TYPE_ONBOARD_CONTROLLER)}
         assert session.target == (7, 1)
         assert f.daemon.engagement.phase is Engagement.PASSIVE
+        assert await f.stop() == 0
+
+    run(scenario)
+
+
+@pytest.mark.parametrize("pinned", [7, 3])
+def test_a_pinned_autopilot_system_id_is_the_only_one_adopted(tmp_path: Path, pinned: int
+                                                              ) -> None:
+    """mavlink.autopilot_system_id reaches the session: with the aircraft's id the daemon
+    discovers it; with another it never adopts the one it hears (another vehicle)."""
+
+    async def scenario() -> None:
+        f = Flight(tmp_path, autopilot_system=7)
+        cfg = f.daemon.config
+        f.daemon.config = replace(cfg, mavlink=replace(cfg.mavlink, autopilot_system_id=pinned))
+        await f.start()
+        await f.fly(2.0)
+        session = f.daemon.session
+        assert session is not None
+        assert session.target == ((7, 1) if pinned == 7 else None)
         assert await f.stop() == 0
 
     run(scenario)

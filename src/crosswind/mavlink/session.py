@@ -144,6 +144,8 @@ class MavlinkSession:
         self.custom_mode: int | None = None
         self.armed: bool | None = None
         self.reboot_count = 0
+        #: other autopilots heard while ours was lost (warned once each; never adopted)
+        self.other_autopilots: set[tuple[int, int]] = set()
         self.rate_results: dict[str, CommandResult] = {}
         self._last_heartbeat: float | None = None
         self._lost_at: float | None = None
@@ -283,16 +285,14 @@ class MavlinkSession:
     def _on_heartbeat(self, msg: MavMessage) -> None:
         source = (msg.get_srcSystem(), msg.get_srcComponent())
         if self.target is None:
-            if msg.autopilot == dialect.MAV_AUTOPILOT_INVALID or msg.type in _NOT_AUTOPILOT_TYPES:
-                return
-            wanted = self.config.autopilot_system_id
-            if wanted is not None and source[0] != wanted:
+            if not self._is_candidate(msg, source):
                 return
             self.target = source
             if self.config.system_id is None:
                 self.codec.system_id = source[0]
             _log.info("autopilot discovered: system %d component %d", *source)
         elif source != self.target:
+            self._other_autopilot(msg, source)
             return
         now = self._now()
         last = self._last_heartbeat
@@ -313,6 +313,32 @@ class MavlinkSession:
             gap = now - (self._lost_at if self._lost_at is not None else now)
             self._rebooted(f"heartbeat gap of {gap:.1f} s")
         self._track_mode(msg)
+
+    def _is_candidate(self, msg: MavMessage, source: tuple[int, int]) -> bool:
+        """Whether this heartbeat's sender may be adopted as the autopilot."""
+        if msg.autopilot == dialect.MAV_AUTOPILOT_INVALID or msg.type in _NOT_AUTOPILOT_TYPES:
+            return False
+        wanted = self.config.autopilot_system_id
+        return wanted is None or source[0] == wanted
+
+    def _other_autopilot(self, msg: MavMessage, source: tuple[int, int]) -> None:
+        """An autopilot that is not our target, heard while the target is lost.
+
+        The target is never switched: on a shared radio network the other one may be another
+        aircraft, and commanding it would be far worse than commanding none. But an autopilot
+        whose SYSID_THISMAV was changed comes back under a new id after its reboot, and the
+        operator must learn why the link stays LOST: one warning per source.
+        """
+        if self.link_state is not LinkState.LOST or source in self.other_autopilots:
+            return
+        if not self._is_candidate(msg, source):
+            return
+        self.other_autopilots.add(source)
+        assert self.target is not None
+        _log.warning(
+            "autopilot system %d component %d heard while ours (system %d component %d) is "
+            "lost; not switching to it: if the autopilot's SYSID_THISMAV changed, restart "
+            "crosswind (or set autopilot_system_id)", *source, *self.target)
 
     def _on_system_time(self, msg: MavMessage) -> None:
         boot_ms = int(msg.time_boot_ms)

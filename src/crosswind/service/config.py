@@ -66,6 +66,7 @@ class StartupPolicy(enum.Enum):
 class MavlinkConfig:
     connection: str = "udpin:127.0.0.1:14551"
     system_id: int = 0  # 0: adopt the autopilot's system id
+    autopilot_system_id: int = 0  # 0: the first autopilot heard; else only this system id
     component_id: int = 191
     heartbeat_timeout_s: float = 3.0
     telemetry_rate_hz: float = 20.0
@@ -219,6 +220,7 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
     mav = MavlinkConfig(
         connection=str(conn),
         system_id=r.integer(m, "mavlink.", "system_id", 0, 0, 255),
+        autopilot_system_id=r.integer(m, "mavlink.", "autopilot_system_id", 0, 0, 255),
         component_id=r.integer(m, "mavlink.", "component_id", 191, 1, 255),
         heartbeat_timeout_s=r.number(m, "mavlink.", "heartbeat_timeout_s", 3.0, 0.5, 60.0),
         telemetry_rate_hz=r.number(m, "mavlink.", "telemetry_rate_hz", 20.0, 1.0, 100.0),

@@ -48,6 +48,7 @@ async def open_link(cfg: DaemonConfig, transport: Transport | None,
         link,
         SessionConfig(
             system_id=cfg.mavlink.system_id or None,
+            autopilot_system_id=cfg.mavlink.autopilot_system_id or None,
             component_id=cfg.mavlink.component_id,
             heartbeat_timeout=cfg.mavlink.heartbeat_timeout_s,
             message_rates=message_rates(cfg.mavlink.telemetry_rate_hz),

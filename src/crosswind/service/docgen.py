@@ -131,6 +131,10 @@ CONFIG_FIELDS: dict[str, str] = {
     "mavlink.connection": "link to the autopilot: `serial:/dev/ttyAMA0:921600` on the "
     "companion board (a TELEM port), `udpin:`/`udpout:`/`tcp:` for SITL and bench tests",
     "mavlink.system_id": "our MAVLink system id; 0 adopts the autopilot's (the usual choice)",
+    "mavlink.autopilot_system_id": "the autopilot to fly: 0 adopts the first one heard; set it "
+    "when other vehicles share the link. The one found is kept for the life of the process: "
+    "an autopilot heard under another id while it is lost is logged, never adopted (restart "
+    "crosswind after changing SYSID_THISMAV)",
     "mavlink.component_id": "our component id; ground stations address the CW_ parameters here",
     "mavlink.heartbeat_timeout_s": "no autopilot HEARTBEAT for this long: the link is lost "
     "(a hand-back if commanding)",

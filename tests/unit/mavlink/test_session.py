@@ -316,3 +316,37 @@ def test_config_rejects_unknown_message_and_bad_timeout() -> None:
         SessionConfig(message_rates={"ATTITUDE": -1.0})
     with pytest.raises(ValueError, match=r"heartbeat_timeout 1\.0 s must exceed"):
         SessionConfig(heartbeat_timeout=1.0)
+
+
+def test_an_autopilot_back_under_a_new_system_id_is_warned_about_not_adopted(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """SYSID_THISMAV changed and rebooted, or a second aircraft on the radio: either way the
+    session keeps its target (commanding another aircraft is the worse failure) and says why
+    the link stays lost, once per source."""
+
+    async def scenario() -> None:
+        session, autopilot, clock = make()
+        autopilot.heartbeat()
+        clock.advance(3.5)
+        await session.tick()
+        assert session.link_state is LinkState.LOST
+        renamed = FakeAutopilot(FakeTransport(), system_id=7)
+        renamed.transport.receiver = session.handle_bytes
+        gcs = MavCodec(255, 190)
+        with caplog.at_level("WARNING", logger="crosswind.mavlink.session"):
+            for _ in range(3):
+                renamed.heartbeat()
+                session.handle_bytes(gcs.encode(dialect.MAVLink_heartbeat_message(
+                    dialect.MAV_TYPE_GCS, dialect.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3)))
+                clock.advance(1.0)
+        assert session.target == (1, 1)
+        assert session.link_state is LinkState.LOST
+        assert session.other_autopilots == {(7, 1)}
+        warnings = [r.getMessage() for r in caplog.records if "heard while ours" in r.getMessage()]
+        assert len(warnings) == 1 and "system 7" in warnings[0] and "SYSID_THISMAV" in warnings[0]
+        autopilot.heartbeat()  # ours comes back: the link is regained as before
+        assert session.link_state is LinkState.CONNECTED
+        await session.close()
+
+    run(scenario)
