@@ -146,3 +146,39 @@ def test_a_forward_facing_distance_sensor_is_not_a_height() -> None:
     a = _ready()
     a.on_distance_sensor(_range(1000, 500, orientation=0))
     assert a.on_global_position_int(_gpi(1100, 0, 0, 555)).range_height_m is None
+
+
+def test_a_duplicate_or_reordered_fix_is_not_a_new_state() -> None:
+    # The same GLOBAL_POSITION_INT over two routes (or one overtaken on the way) must not move
+    # the guidance back in time: the wind filter, for one, restarts on a clock that does not
+    # advance, and a late fix steered on is an old position.
+    a = _ready()
+    assert a.on_global_position_int(_gpi(1000, 0.0, 0.0, 580.0)).time_s == 1.0
+    assert a.on_global_position_int(_gpi(1050, 0.65, 0.0, 580.0)).time_s == 1.05
+    assert a.on_global_position_int(_gpi(1050, 0.65, 0.0, 580.0)) is None  # duplicate
+    assert a.on_global_position_int(_gpi(1000, 0.0, 0.0, 580.0)) is None  # overtaken
+    assert a.rejected["position not newer"] == 2
+    assert a.last is not None and a.last.time_s == 1.05
+    assert a.on_global_position_int(_gpi(1100, 1.3, 0.0, 580.0)).time_s == 1.1
+
+
+def test_a_duplicate_fix_leaves_the_wind_estimate_standing() -> None:
+    from crosswind.guidance.wind import WindTracker
+
+    a, wind = _ready(), WindTracker()
+    for k in range(40):  # 2 s at 20 Hz, each fix sent twice (two routes to the autopilot)
+        for _ in range(2):
+            s = a.on_global_position_int(_gpi(1000 + 50 * k, 0.65 * k, 0.0, 580.0))
+            if s is not None:
+                wind.update(s)
+    assert wind.filter.samples == 40
+
+
+def test_time_boot_ms_restarting_starts_a_new_track() -> None:
+    # An autopilot reboot (or the 49.7-day wrap of time_boot_ms): a step back larger than any
+    # reordering is a new time base, not a stale fix; the track starts again.
+    a = _ready()
+    assert a.on_global_position_int(_gpi(600_000, 0.0, 0.0, 580.0)) is not None
+    s = a.on_global_position_int(_gpi(1500, 3.0, 0.0, 580.0))
+    assert s is not None and s.time_s == 1.5
+    assert a.time_restarts == 1

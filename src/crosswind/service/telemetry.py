@@ -61,6 +61,8 @@ class TelemetryAssembler:
         self.range_m: float | None = None  # the last downward slant range, m (None: no return)
         self.range_time_s = -math.inf
         self.last: AircraftState | None = None
+        #: times time_boot_ms went back beyond any reordering (a reboot or its wrap): new track
+        self.time_restarts = 0
 
     def _reject(self, why: str) -> None:
         self.rejected[why] += 1
@@ -132,7 +134,18 @@ class TelemetryAssembler:
             self._reject("velocity implausible")
             return None
         last = self.last
-        if last is not None and 0.0 < t - last.time_s <= self.limits.max_gap_s:
+        if last is not None and t <= last.time_s:
+            if last.time_s - t <= self.limits.max_gap_s:
+                # The same fix over two routes, or one overtaken on the way: steered on, it
+                # would move the guidance back in time (the wind filter restarts on a clock
+                # that does not advance) or onto an old position.
+                self._reject("position not newer")
+                return None
+            # Further back than any reordering: time_boot_ms restarted (a reboot, the 49.7-day
+            # wrap), so this fix starts a new track on the new time base.
+            self.time_restarts += 1
+            last = None
+        if last is not None and t - last.time_s <= self.limits.max_gap_s:
             step = math.dist(ned, last.position_ned)
             flown = max(speed, last.ground_speed_mps) * (t - last.time_s)
             if step > flown + self.limits.max_jump_m:
