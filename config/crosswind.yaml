@@ -23,3 +23,4 @@ logging:
   level: info
   tlog: true
   decisions: true
+  min_free_mb: 500                     # at start, delete the oldest logs until this is free (0: keep all)

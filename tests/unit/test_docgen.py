@@ -18,11 +18,11 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config" / "crosswind.yaml"
 YAML_FIELDS = {
     "altitude_frame", "state_dir", "landing.pattern", "landing.aircraft", "landing.source",
-    "landing.waypoints", "logging.level",
-    "logging.tlog", "logging.decisions", "mavlink.connection", "mavlink.system_id",
-    "mavlink.autopilot_system_id", "mavlink.component_id", "mavlink.heartbeat_timeout_s", "mavlink.telemetry_rate_hz",
-    "mavlink.signing_key_file", "mavlink.signing_passphrase", "mavlink.require_signed",
-    "policies.engage", "policies.final_phase", "policies.hand_back",
+    "landing.waypoints", "logging.level", "logging.tlog", "logging.decisions",
+    "logging.min_free_mb", "mavlink.connection", "mavlink.system_id",
+    "mavlink.autopilot_system_id", "mavlink.component_id", "mavlink.heartbeat_timeout_s",
+    "mavlink.telemetry_rate_hz", "mavlink.signing_key_file", "mavlink.signing_passphrase",
+    "mavlink.require_signed", "policies.engage", "policies.final_phase", "policies.hand_back",
     "policies.on_startup_in_guided", "policies.telemetry_timeout_s", "policies.max_refusals",
 }
 
@@ -135,8 +135,8 @@ def test_documented_ranges_and_choices_are_the_ones_the_reader_enforces(
                 cfg.write_text(text)
             assert _problems(cfg) == [], (f.path, choice)
             checked += 1
-    # 3 number + 4 integer fields; 2 + 2 + 3 + 2 + 3 (landing.source) enum choices
-    assert checked == 7 + 12
+    # 4 number + 4 integer fields; 2 + 2 + 3 + 2 + 3 (landing.source) enum choices
+    assert checked == 8 + 12
 
 
 def test_a_field_without_a_description_fails_generation(monkeypatch: pytest.MonkeyPatch) -> None:

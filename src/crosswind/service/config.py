@@ -99,6 +99,8 @@ class DaemonConfig:
     log_level: str = "info"
     tlog: bool = True
     decision_log: bool = True
+    #: at start, delete the oldest logs until this much is free (0: keep all); LOG_FILE_MB_FREE
+    min_free_mb: float = 500.0
 
 
 class _Reader:
@@ -261,7 +263,7 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
             and pol.final_phase is FinalPhasePolicy.AUTOPILOT):
         r.fail("policies.final_phase", "autopilot", MISSION_AND_LAND_START)
 
-    lg = r.section(data, "logging", {"level", "tlog", "decisions"})
+    lg = r.section(data, "logging", {"level", "tlog", "decisions", "min_free_mb"})
     level = lg.get("level", "info")
     if level not in ("debug", "info", "warning", "error"):
         r.fail("logging.level", level, "must be one of: debug, info, warning, error")
@@ -269,6 +271,7 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
     # Read before the problems check below, or a bad value is never reported (and the log stays on).
     tlog = r.boolean(lg, "logging.", "tlog", True)
     decision_log = r.boolean(lg, "logging.", "decisions", True)
+    min_free_mb = r.number(lg, "logging.", "min_free_mb", 500.0, 0.0, 1e6)
     alt_frame = data.get("altitude_frame", "relative")
     if alt_frame not in ("relative", "amsl"):
         r.fail("altitude_frame", alt_frame, "must be relative or amsl")
@@ -293,5 +296,6 @@ def load_config(path: str | pathlib.Path) -> DaemonConfig:
         altitude_frame=str(alt_frame),
         log_level=str(level),
         tlog=tlog,
+        min_free_mb=min_free_mb,
         decision_log=decision_log,
     )

@@ -12,9 +12,10 @@ from crosswind.mavlink.session import MavlinkSession, SessionConfig
 from crosswind.mavlink.transport import Transport, open_transport
 from crosswind.service.config import DaemonConfig
 from crosswind.service.decision_log import DecisionLog, log_path
+from crosswind.service.log_retention import make_room
 from crosswind.service.signing import LinkSigning, SigningCodec
 from crosswind.service.telemetry import message_rates
-from crosswind.service.tlog import TlogTransport, TlogWriter
+from crosswind.service.tlog import TlogTransport, TlogWriter, tlog_path
 
 __all__ = ["OpenedLink", "open_link"]
 
@@ -37,11 +38,14 @@ async def open_link(cfg: DaemonConfig, transport: Transport | None,
     link = transport or await open_transport(cfg.mavlink.connection)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     tlog = decisions = None
+    logs = cfg.state_dir / "logs"
+    if cfg.tlog or cfg.decision_log:
+        make_room(logs, cfg.min_free_mb)  # before the new logs: they are never deleted
     if cfg.tlog:
-        tlog = TlogWriter(cfg.state_dir / "logs" / f"crosswind-{stamp}.tlog")
+        tlog = TlogWriter(tlog_path(logs, stamp))
         link = TlogTransport(link, tlog)
     if cfg.decision_log:
-        decisions = DecisionLog(log_path(cfg.state_dir / "logs", stamp))
+        decisions = DecisionLog(log_path(logs, stamp))
     codec = None if signing is None else signing.make_codec(
         cfg.mavlink.system_id or SessionConfig.provisional_system_id, cfg.mavlink.component_id)
     session = MavlinkSession(

@@ -171,6 +171,9 @@ CONFIG_FIELDS: dict[str, str] = {
     "state_dir/logs/crosswind-STAMP.tlog",
     "logging.decisions": "write one JSON line per guidance update to "
     "state_dir/logs/decisions-STAMP.jsonl",
+    "logging.min_free_mb": "at each start, delete the oldest crosswind logs (tlogs and "
+    "decision logs in state_dir/logs, nothing else) until this many MB are free on their file "
+    "system, as ArduPilot's LOG_FILE_MB_FREE; 0 keeps every log",
 }
 
 _TYPED = {"number", "integer", "enum", "boolean", "file"}

@@ -21,6 +21,13 @@ from crosswind.mavlink.transport import Receiver, Transport
 
 log = logging.getLogger("crosswind.tlog")
 
+GLOB = "crosswind-*.tlog"
+"""The tlogs of a state directory's logs/ (one per daemon start, named by its time)."""
+
+
+def tlog_path(logs_dir: Path, stamp: str) -> Path:
+    return logs_dir / f"crosswind-{stamp}.tlog"
+
 
 class TlogWriter:
     def __init__(self, path: Path, wall_clock: Any = time.time) -> None:
