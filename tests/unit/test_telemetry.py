@@ -182,3 +182,19 @@ def test_time_boot_ms_restarting_starts_a_new_track() -> None:
     s = a.on_global_position_int(_gpi(1500, 3.0, 0.0, 580.0))
     assert s is not None and s.time_s == 1.5
     assert a.time_restarts == 1
+
+
+@pytest.mark.parametrize("north_m", [400.0, 2000.0, 5000.0])
+def test_altitude_is_the_height_above_the_runway_amsl_not_above_the_tangent_plane(
+        north_m: float) -> None:
+    # The autopilot reports and flies AMSL, the runway is level at its AMSL altitude, and the
+    # pattern's heights are AMSL minus the runway's: a fix at the runway's AMSL altitude is at
+    # height 0 however far from the origin (the tangent plane falls away by d^2 / 2R: 31 cm
+    # at 2 km, 2 m at 5 km).
+    lat, lon, _ = FRAME.to_geodetic(north_m, 0.0, 0.0)
+    fix = M(time_boot_ms=1000, lat=round(lat * 1e7), lon=round(lon * 1e7), alt=553_000,
+            relative_alt=0, vx=1300, vy=0, vz=0, hdg=0)
+    s = _ready().on_global_position_int(fix)
+    assert s is not None
+    assert s.altitude_m == pytest.approx(3.0, abs=1e-6)
+    assert s.position_ned[:2] == pytest.approx((north_m, 0.0), abs=0.02)

@@ -124,7 +124,12 @@ class TelemetryAssembler:
             self._reject("no airspeed yet")
             return None
         try:
-            ned = self.frame.to_ned(lat, lon, alt)
+            north, east, _ = self.frame.to_ned(lat, lon, alt)
+            # Down is the AMSL difference, not the tangent plane's: the autopilot flies AMSL,
+            # the runway is level at its AMSL altitude and the pattern's heights (and the
+            # setpoints' z) are AMSL minus the runway's; the plane falls away by d^2 / 2R
+            # (31 cm at 2 km from the origin), which read the aircraft that much low.
+            ned = (north, east, self.frame.alt_m - alt)
         except GeodesyError:
             self._reject("position out of range")
             return None
