@@ -261,3 +261,32 @@ def test_stop_while_passive_sends_no_mode_change(tmp_path: Path) -> None:
         assert f.transport.close_calls == 1
 
     run(scenario)
+
+
+def test_an_autopilot_reboot_while_commanding_hands_back_instead_of_steering_on_its_new_clock(
+        tmp_path: Path) -> None:
+    # A quick reboot (a watchdog reset: heartbeats hardly pause, and the mode switch puts it
+    # back in GUIDED) restarts time_boot_ms and loses the GUIDED targets. The plan's times (air
+    # mass epochs, filters) are on the old clock: no setpoint may come from it on the new one.
+    async def scenario() -> None:
+        f = Flight(tmp_path, air=at_a())
+        await engage(f)
+        await f.fly(4.0)
+        times: list[float] = []
+        assert f.daemon.controller is not None
+        update = f.daemon.controller.update
+
+        def spy(state: AircraftState, *args: Any) -> Any:
+            times.append(state.time_s)
+            return update(state, *args)
+
+        f.daemon.controller.update = spy  # type: ignore[method-assign]
+        f.plane.boot_s = 0.0  # rebooted; still in GUIDED
+        await f.fly(1.0)
+        await f.wait_for(lambda: f.plane.mode_requests == [LOITER], "hand-back to LOITER")
+        assert phase(f) is Engagement.HANDED_BACK
+        assert all(t > 4.0 for t in times), times  # nothing steered on the new clock
+        assert any("autopilot rebooted" in t for t in f.plane.statustexts())
+        await f.stop()
+
+    run(scenario)

@@ -87,3 +87,10 @@ def test_shutdown_hands_back_only_when_commanding() -> None:
     assert out[-1] == (Engagement.HANDED_BACK, Action.HAND_BACK)
     _, out = _run([AUTO, Trigger.SHUTDOWN])
     assert out[-1] == (Engagement.PASSIVE, Action.NONE)
+
+
+def test_a_reboot_hands_back_only_while_commanding() -> None:
+    _, out = _run([AUTO, GUIDED, Trigger.REBOOTED])
+    assert out[-1] == (Engagement.HANDED_BACK, Action.HAND_BACK)
+    _, out = _run([AUTO, Trigger.REBOOTED])
+    assert out[-1] == (Engagement.PASSIVE, Action.NONE)

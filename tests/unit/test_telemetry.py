@@ -198,3 +198,12 @@ def test_altitude_is_the_height_above_the_runway_amsl_not_above_the_tangent_plan
     assert s is not None
     assert s.altitude_m == pytest.approx(3.0, abs=1e-6)
     assert s.position_ned[:2] == pytest.approx((north_m, 0.0), abs=0.02)
+
+
+def test_a_time_restart_is_told_once_with_both_times() -> None:
+    a, told = _ready(), []
+    a.on_time_restart = told.append
+    a.on_global_position_int(_gpi(600_000, 0.0, 0.0, 580.0))
+    a.on_global_position_int(_gpi(1500, 3.0, 0.0, 580.0))
+    a.on_global_position_int(_gpi(1550, 3.65, 0.0, 580.0))
+    assert told == ["position time_boot_ms went back from 600000 to 1500"]

@@ -185,6 +185,12 @@ class MavlinkSession:
         """callback(reason) when the autopilot is thought to have rebooted."""
         self._reboot_listeners.append(callback)
 
+    def clock_restarted(self, reason: str) -> None:
+        """Another layer saw the autopilot's time_boot_ms restart (its 20 Hz positions, ahead
+        of the 1 Hz SYSTEM_TIME, which a rebooted autopilot may not stream at all): the same
+        as a reboot found here."""
+        self._rebooted(reason)
+
     def on_mode(self, callback: Callable[[int | None, int], None]) -> None:
         """callback(old custom_mode or None, new custom_mode)."""
         self._mode_listeners.append(callback)

@@ -322,6 +322,7 @@ class Daemon:
         log.warning("autopilot reboot (%s): telemetry track reset", reason)
         self.assembler.reset()
         self.home_amsl_m = None
+        self._fire(Trigger.REBOOTED)  # while commanding: the plan's clock is gone
 
     def _on_home(self, msg: Any) -> None:
         self.home_amsl_m = msg.altitude / 1000.0

@@ -10,8 +10,8 @@ Rules (issue 4, "Engagement" and "Always leaves the aircraft in a defined state"
 - Anyone else changing the mode makes crosswind passive at once; it never takes the aircraft
   back on its own.
 - Telemetry loss, too many refusals, the landing asking for a hand-back, CW_ENABLE cleared,
-  an input or the setpoint uplink stalling, a guidance failure, and shutdown while ACTIVE all
-  stop commanding and apply the configured hand-back.
+  an input or the setpoint uplink stalling, a guidance failure, an autopilot reboot and
+  shutdown while ACTIVE all stop commanding and apply the configured hand-back.
 - At start-up with the aircraft already in GUIDED: re-plan or hand back, per policy; the
   setpoints of an earlier process are never resumed.
 """
@@ -44,6 +44,7 @@ class Trigger(enum.Enum):
     REFUSALS = "refusals"  # too many FAILED / DENIED ACKs
     STALLED = "stalled"  # while commanding: attitude, airspeed, position or the ACKs stopped
     FAULT = "fault"  # the guidance step raised: nothing it sends can be trusted
+    REBOOTED = "rebooted"  # the autopilot rebooted: its GUIDED targets and clock are new
     SHUTDOWN = "shutdown"  # SIGTERM or a fatal error
 
 
@@ -117,6 +118,10 @@ def transition(s: EngagementState, inp: EngagementInput, policy: Policy) -> Tran
         return to(Engagement.HANDED_BACK, Action.HAND_BACK, "telemetry or the uplink stalled")
     if t is Trigger.FAULT and active:
         return to(Engagement.HANDED_BACK, Action.HAND_BACK, "guidance failed")
+    if t is Trigger.REBOOTED and active:
+        # The plan's times are on the old time_boot_ms: no setpoint may come from it on the
+        # new one (a long reboot ends here too, as telemetry lost).
+        return to(Engagement.HANDED_BACK, Action.HAND_BACK, "autopilot rebooted while commanding")
     if t is Trigger.LANDING_DONE and active:
         return to(Engagement.COMPLETE, Action.STOP, "landed and stopped")
     if t is not Trigger.MODE:

@@ -63,6 +63,8 @@ class TelemetryAssembler:
         self.last: AircraftState | None = None
         #: times time_boot_ms went back beyond any reordering (a reboot or its wrap): new track
         self.time_restarts = 0
+        #: told of such a restart (subscribe_telemetry: the session, which treats it as a reboot)
+        self.on_time_restart: Callable[[str], None] | None = None
 
     def _reject(self, why: str) -> None:
         self.rejected[why] += 1
@@ -149,6 +151,9 @@ class TelemetryAssembler:
             # Further back than any reordering: time_boot_ms restarted (a reboot, the 49.7-day
             # wrap), so this fix starts a new track on the new time base.
             self.time_restarts += 1
+            if self.on_time_restart is not None:
+                self.on_time_restart(f"position time_boot_ms went back from "
+                                     f"{last.time_s * 1000:.0f} to {t * 1000:.0f}")
             last = None
         if last is not None and t - last.time_s <= self.limits.max_gap_s:
             step = math.dist(ned, last.position_ned)
@@ -191,6 +196,10 @@ def subscribe_telemetry(session: Any, assembler: TelemetryAssembler,
                 assembler.rejected["not from the autopilot"] += 1
 
         return filtered
+
+    # Positions come at 20 Hz, SYSTEM_TIME at 1 Hz (and a rebooted autopilot has forgotten
+    # that rate): the positions' clock going back is the first sign of a quick reboot.
+    assembler.on_time_restart = session.clock_restarted
 
     for kind, handler in (
         ("GLOBAL_POSITION_INT", on_position),
