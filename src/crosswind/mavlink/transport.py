@@ -20,6 +20,7 @@ from crosswind.aiotasks import cancel_and_wait
 __all__ = [
     "ConnectionSpec",
     "ConnectionStringError",
+    "LinkOpenError",
     "MavlinkError",
     "SerialTransport",
     "TcpClientTransport",
@@ -57,6 +58,11 @@ class FileLineError(MavlinkError, ValueError):
 
 class ConnectionStringError(MavlinkError, ValueError):
     """A connection string that does not match one of the expected forms."""
+
+
+class LinkOpenError(MavlinkError):
+    """The link cannot be opened (serial device missing, udpin port in use, host unknown);
+    the message names the connection string and the OS error."""
 
 
 class Transport(Protocol):
@@ -365,5 +371,11 @@ async def open_transport(spec: ConnectionSpec | str) -> AnyTransport:
         transport = TcpClientTransport(spec)
     else:
         transport = SerialTransport(spec)
-    await transport.open()
+    try:
+        await transport.open()
+    except OSError as exc:  # SerialException and socket.gaierror are OSErrors too
+        # At start-up this must reach the journal as one line naming the link (the daemon
+        # exits 1 and systemd restarts it, e.g. until udev has created the device), not as a
+        # traceback naming only a bare errno.
+        raise LinkOpenError(f"cannot open {spec}: {exc}") from exc
     return transport

@@ -30,7 +30,7 @@ from crosswind.mavlink.params import (
     ParamStoreError,
 )
 from crosswind.mavlink.session import LinkState, MavlinkSession
-from crosswind.mavlink.transport import Transport
+from crosswind.mavlink.transport import LinkOpenError, Transport
 from crosswind.service import param_schema as ps
 from crosswind.service.config import (
     ConfigError,
@@ -154,6 +154,11 @@ class Daemon:
                 log.error("%s", problem)
             self.exit_code = 2
             await self._shutdown("configuration error")
+            return self.exit_code
+        except LinkOpenError as exc:  # port missing or in use: one line; exit 1, systemd retries
+            log.error("%s", exc)
+            self.exit_code = 1
+            await self._shutdown("link not opened")
             return self.exit_code
         except Exception:
             log.exception("fatal error")
