@@ -114,6 +114,21 @@ def atomic_savefig(fig: Any, path: Path, **savefig_kwargs: Any) -> Path:
     return target
 
 
+def figure_target_problem(path: Path) -> str | None:
+    """Why a figure cannot be written to ``path`` (figure_path's rule), or None: an unknown
+    format, a directory in the way, a directory that cannot be made; checked before the work
+    that draws it."""
+    target = figure_path(path)
+    try:
+        figure_format(target)
+    except ValueError as exc:
+        return str(exc)
+    if target.is_dir():
+        return f"{str(target)!r}: is a directory"
+    problem = output_dir_problem(target.parent)
+    return None if problem is None else f"{str(path)!r}: {target.parent}: {problem}"
+
+
 def output_dir_problem(path: Path, *, writable: bool = True) -> str | None:
     """Why ``path`` cannot be (made) a directory to write into, or None if it can: checked
     before a long job, so that it does not fail at the end. ``writable`` False: only whether

@@ -118,6 +118,11 @@ def test_window_text_states_the_biases_of_the_state_logged_at_g(landing: Landing
     assert airspeed == pytest.approx(abs(at_g["airspeed"] - G_AIRSPEED), abs=0.051)
     assert lateral <= 6.0 and height <= 4.0 and airspeed <= 3.0  # inside the window: land
     assert 170.0 <= at_g["n"] <= 190.0  # G is 180 m north of A
+    # the structured window of that record: the same biases, signed
+    w = at_g["window"]
+    assert w["passed"] is True and abs(w["lateral_m"]) == pytest.approx(lateral, abs=0.051)
+    assert w["height_m"] == pytest.approx(at_g["h"] - G_HEIGHT_M, abs=1e-9)
+    assert [r for r in landing.decisions() if r["window"] is not None] == [at_g]
 
 
 def test_aircraft_touches_down_on_the_runway_and_stops(landing: Landing) -> None:
@@ -148,7 +153,8 @@ def test_decision_log_has_one_record_per_commanded_update(landing: Landing) -> N
                       "taxi", "stopped"]
     assert all(b["t"] > a["t"] for a, b in itertools.pairwise(records))
     keys = {"t", "phase", "leg", "n", "e", "h", "h_range", "airspeed", "course", "cmd_course",
-            "cmd_alt", "cmd_airspeed", "xtrack", "alt_err", "aspd_err", "sent", "events"}
+            "cmd_alt", "cmd_airspeed", "xtrack", "alt_err", "aspd_err", "sent", "roll",
+            "events", "window"}
     assert all(set(r) == keys for r in records)
 
 
@@ -214,3 +220,19 @@ def test_refused_do_land_start_keeps_landing_by_setpoints(tmp_path: Path) -> Non
         await f.stop()
 
     asyncio.run(scenario())
+
+
+def test_crosswind_log_tells_the_landing_from_the_daemons_own_log(
+        landing: Landing, capsys: pytest.CaptureFixture[str]) -> None:
+    from crosswind.service import cli
+
+    assert cli.main(["log", str(landing.state_dir / "logs"), "--json"]) == 0
+    (summary,) = json.loads(capsys.readouterr().out)
+    records = landing.decisions()
+    (at_g,) = [r for r in records if r["window"] is not None]
+    first_taxi = next(r for r in records if r["phase"] == "taxi")
+    assert summary["outcome"] == "landed and stopped" and summary["attempts"] == 1
+    assert summary["windows"] == [{"t": at_g["t"], **at_g["window"]}]
+    assert summary["touchdown"]["t"] == first_taxi["t"]
+    assert summary["commands_sent"] == len(landing.plane.setpoints())
+    assert summary["balks"] == []

@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "campaign": ("crosswind.sim.cmd_campaign", "Monte Carlo landing campaign (in-process)"),
     "check-config": ("crosswind.service.cmd_check", "validate the daemon configuration and exit"),
     "demo": ("crosswind.sim.cmd_demo", "SITL plant + daemon on loopback: land, report, plot"),
+    "log": ("crosswind.service.cmd_log", "summarise a flight's decision logs, engagement by "
+            "engagement"),
     "params": ("crosswind.service.cmd_params", "export / import / document the parameters"),
     "plan": ("crosswind.service.cmd_plan", "print and plot a landing pattern"),
     "run": ("crosswind.service.cmd_run", "run the guidance daemon"),

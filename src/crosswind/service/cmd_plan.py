@@ -15,7 +15,7 @@ import pathlib
 import sys
 from typing import Any
 
-from crosswind.atomicfile import atomic_savefig, figure_format, figure_path, output_dir_problem
+from crosswind.atomicfile import atomic_savefig, figure_target_problem
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.guidance.landing.pattern import (
     DEFAULT_ACCEPTANCE_M,
@@ -139,16 +139,9 @@ def _option_problem(args: argparse.Namespace) -> str | None:
         if value is not None and not (math.isfinite(value) and value > 0):
             return f"{option}: {value!r}: must be a finite number > 0 (metres)"
     if args.plot is not None:
-        target = figure_path(args.plot)
-        try:
-            figure_format(target)
-        except ValueError as exc:
-            return f"--plot: {exc}"
-        if target.is_dir():
-            return f"--plot: {str(target)!r}: is a directory"
-        problem = output_dir_problem(target.parent)
+        problem = figure_target_problem(args.plot)
         if problem is not None:
-            return f"--plot: {str(args.plot)!r}: {target.parent}: {problem}"
+            return f"--plot: {problem}"
     return None
 
 

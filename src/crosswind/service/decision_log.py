@@ -29,7 +29,8 @@ def log_path(logs_dir: Path, stamp: str) -> Path:
 
 
 def decision_record(state: Any, out: ControllerOutput, sent: int) -> dict[str, Any]:
-    """One update: the AircraftState given to the controller, its output, commands sent."""
+    """One update: the AircraftState given to the controller, its output, commands sent;
+    ``window``: the window check at G when this update made one (biases as in WindowResult)."""
     sp = out.setpoints
     return {
         "t": state.time_s, "phase": sp.phase.value, "leg": sp.leg,
@@ -39,7 +40,11 @@ def decision_record(state: Any, out: ControllerOutput, sent: int) -> dict[str, A
         "cmd_course": sp.course_rad, "cmd_alt": sp.altitude_m, "cmd_airspeed": sp.airspeed_mps,
         "xtrack": sp.crosstrack_m, "alt_err": sp.altitude_error_m,
         "aspd_err": sp.airspeed_error_mps, "sent": sent,
+        "roll": state.roll_rad,
         "events": [e.reason for e in out.events],
+        "window": next(({"lateral_m": w.lateral_m, "height_m": w.height_m,
+                         "airspeed_mps": w.airspeed_mps, "passed": w.passed}
+                        for e in out.events if (w := e.window) is not None), None),
     }
 
 
