@@ -8,6 +8,8 @@ import asyncio
 import logging
 import os
 import socket
+import threading
+import time
 import tty
 from collections.abc import Awaitable, Callable
 from pathlib import Path
@@ -16,7 +18,9 @@ import pytest
 
 from crosswind.mavlink.transport import (
     LinkOpenError,
+    SerialTransport,
     open_transport,
+    parse_connection,
 )
 
 LOGGER = "crosswind.mavlink.transport"
@@ -120,3 +124,141 @@ def test_the_daemon_exits_1_with_one_line_when_its_port_is_in_use(
     assert len(errors) == 1, [r.getMessage() for r in errors]
     assert f"cannot open {text}: " in errors[0].getMessage()
     assert errors[0].exc_info is None  # one line, not a traceback
+
+
+# -- serial ------------------------------------------------------------------------------------
+
+
+def test_a_write_to_a_full_serial_port_does_not_stall_the_event_loop(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        pty = Pty(tmp_path / "ttyACM0")
+        port = SerialTransport(parse_connection(f"serial:{pty.link}:57600"))
+        await port.open()
+        assert port._transport is not None
+        fd = port._transport.serial.fd  # type: ignore[attr-defined]
+        with pytest.raises(BlockingIOError):  # fill the kernel's buffer to the brim
+            while True:
+                os.write(fd, b"\0" * 512)
+        # the autopilot side reads again after 0.8 s; a send must not wait for that
+        unblock = threading.Timer(0.8, lambda: os.read(pty.master, 1 << 16))
+        unblock.start()
+        try:
+            started = time.monotonic()
+            await port.send(b"x" * 64)
+            took = time.monotonic() - started
+        finally:
+            unblock.join()
+        assert took < 0.3  # pyserial spun on EAGAIN inside write(), the loop stood still
+        got = bytearray()
+        loop = asyncio.get_running_loop()
+        loop.add_reader(pty.master, lambda: got.extend(os.read(pty.master, 1 << 16)))
+        try:
+            await until(lambda: got.endswith(b"x" * 64))  # queued, then written in order
+        finally:
+            loop.remove_reader(pty.master)
+            await port.close()
+            pty.close()
+
+    run(scenario)
+
+
+def test_a_serial_port_nobody_drains_queues_at_most_about_a_second_of_line_time(
+        tmp_path: Path) -> None:
+    async def scenario() -> None:
+        pty = Pty(tmp_path / "ttyUSB0")
+        port = SerialTransport(parse_connection(f"serial:{pty.link}:57600"))
+        await port.open()
+        try:
+            for _ in range(200):  # 100 kB, ~17 s at 57600 baud
+                await port.send(b"s" * 500)
+            assert port._transport is not None
+            queued = port._transport.get_write_buffer_size()
+            assert queued <= 57600 // 10 + 500  # stale setpoints are worse than none
+            assert port.tx_dropped > 0
+            started = time.monotonic()
+            await port.close()  # what is queued is dropped, not waited for
+            assert time.monotonic() - started < 0.5
+        finally:
+            await port.close()
+            pty.close()
+
+    run(scenario)
+
+
+def test_an_unplugged_serial_adapter_is_reopened_when_it_comes_back(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger=LOGGER)
+
+    async def scenario() -> None:
+        pty = Pty(tmp_path / "ttyUSB0")
+        port = SerialTransport(parse_connection(f"serial:{pty.link}:57600"),
+                               backoff_initial=0.01, backoff_max=0.04)
+        got = bytearray()
+        port.set_receiver(got.extend)
+        await port.open()
+        try:
+            os.write(pty.master, b"before")
+            await until(lambda: got == b"before")
+            pty.unplug()
+            await until(lambda: port._transport is None)
+            await asyncio.sleep(0.3)  # several reopen attempts on a missing device
+            await port.send(b"lost")
+            assert port.tx_dropped == 1
+            pty.plug()
+            await until(lambda: port._transport is not None)
+            os.write(pty.master, b"after")
+            await until(lambda: got == b"beforeafter")
+            await port.send(b"back")
+            await until(lambda: os.read(pty.master, 64) == b"back")
+        finally:
+            await port.close()
+            pty.close()
+
+    run(scenario)
+    warned = warnings_of(caplog)
+    assert len(warned) == 1, warned  # once per outage, not once per attempt
+    assert f"serial:{tmp_path / 'ttyUSB0'}:57600" in warned[0]
+    assert any("reopened" in r.getMessage() for r in caplog.records if r.levelno == logging.INFO)
+
+
+def test_a_session_on_an_unplugged_adapter_goes_lost_and_comes_back(tmp_path: Path) -> None:
+    """The daemon's LINK_LOST path (its hand-back, owed until the link returns) hangs on the
+    session's heartbeat timeout; the reopened port must bring the heartbeats back."""
+    from crosswind.mavlink.codec import MavCodec, dialect
+    from crosswind.mavlink.session import LinkState, MavlinkSession, SessionConfig
+
+    async def scenario() -> None:
+        pty = Pty(tmp_path / "ttyUSB0")
+        port = SerialTransport(parse_connection(f"serial:{pty.link}:57600"),
+                               backoff_initial=0.01, backoff_max=0.04)
+        await port.open()
+        session = MavlinkSession(port, SessionConfig(
+            heartbeat_interval=0.05, heartbeat_timeout=0.2, tick_interval=0.01))
+        states: list[LinkState] = []
+        session.on_link_state(lambda _old, new: states.append(new))
+        autopilot = MavCodec(1, 1)
+        beat = autopilot.encode(dialect.MAVLink_heartbeat_message(1, 3, 0, 0, 4, 3))
+        await session.start()
+        try:
+            os.write(pty.master, beat)
+            await until(lambda: states == [LinkState.CONNECTED])
+            pty.unplug()
+            await until(lambda: states[-1] is LinkState.LOST)
+            pty.plug()
+            await until(lambda: port._transport is not None)
+            from_us = MavCodec(1, 1)
+            heard: list[object] = []
+            loop = asyncio.get_running_loop()
+            loop.add_reader(pty.master,
+                            lambda: heard.extend(from_us.feed(os.read(pty.master, 4096))))
+            try:
+                await until(lambda: len(heard) > 0)  # our heartbeats reach the new port
+                os.write(pty.master, beat)
+                await until(lambda: states[-1] is LinkState.CONNECTED)
+            finally:
+                loop.remove_reader(pty.master)
+        finally:
+            await session.close()
+            pty.close()
+
+    run(scenario)

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
+import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, Protocol, cast
+from typing import Any, Literal, Protocol, cast
 
 from crosswind.aiotasks import cancel_and_wait
 
@@ -310,16 +313,52 @@ class _SerialProtocol(asyncio.Protocol):
         self._owner._on_lost(exc)
 
 
-class SerialTransport(_BaseTransport):
-    """A serial port through pyserial-asyncio-fast (8N1, no flow control)."""
+#: The most a serial port queues in user space, in seconds of line time (8N1: 10 bits a
+#: byte). More is a line slower than our traffic or a stalled adapter: a setpoint that old is
+#: worse than none, so it is dropped (counted in tx_dropped) instead of sent late.
+SERIAL_BACKLOG_S = 1.0
 
-    def __init__(self, spec: ConnectionSpec) -> None:
+
+def _write_once(port: Any, data: bytes) -> int:
+    """One non-blocking write(2), in place of pyserial's Serial.write for the asyncio transport.
+
+    With write_timeout 0, pyserial's write() retries EAGAIN at once, in a loop
+    (serialposix.Serial.write): a full kernel buffer (57600 baud, a stalled adapter) spun the
+    event loop at 100 % CPU until the line drained, or until the watchdog killed us.
+    BlockingIOError makes pyserial-asyncio-fast queue the bytes and wait for the fd instead.
+    """
+    try:
+        return os.write(port.fd, data)
+    except BlockingIOError:
+        raise
+    except OSError as exc:
+        import serial  # comes with serial_asyncio_fast
+
+        raise serial.SerialException(f"write failed: {exc}") from exc
+
+
+class SerialTransport(_BaseTransport):
+    """A serial port through pyserial-asyncio-fast (8N1, no flow control).
+
+    The first open's error is the caller's (the daemon exits and systemd restarts it); a port
+    lost later (a USB adapter unplugged: EIO, ENODEV or EOF) is reopened under the same name
+    with exponential backoff (initial .. maximum seconds), sends dropped meanwhile."""
+
+    def __init__(
+        self, spec: ConnectionSpec, *, backoff_initial: float = 0.5, backoff_max: float = 8.0
+    ) -> None:
         super().__init__()
         if spec.kind != "serial":
             raise ValueError(f"SerialTransport: kind {spec.kind!r} is not serial")
         self.spec = spec
+        self._backoff_initial = backoff_initial
+        self._backoff_max = backoff_max
+        self._backlog_limit = max(1024, int(spec.baudrate * SERIAL_BACKLOG_S / 10))
+        self._congested = False
         self._transport: asyncio.Transport | None = None
         self._lost: asyncio.Future[None] | None = None
+        self._reopen_task: asyncio.Task[None] | None = None
+        self.open_count = 0
 
     async def open(self) -> None:
         import serial_asyncio_fast  # local import: only serial users pay for it
@@ -329,28 +368,72 @@ class SerialTransport(_BaseTransport):
         transport, _ = await serial_asyncio_fast.create_serial_connection(
             loop, lambda: _SerialProtocol(self), self.spec.device, baudrate=self.spec.baudrate
         )
+        port: Any = transport.get_extra_info("serial")
+        if getattr(port, "fd", None) is not None:  # a POSIX device, not a socket:// URL
+            port.write = functools.partial(_write_once, port)
         self._transport = transport
+        self.open_count += 1
 
     def _on_lost(self, exc: Exception | None) -> None:
-        if exc is not None:
-            _log.warning("%s: port lost: %s", self.spec, exc)
         self._transport = None
         if self._lost is not None and not self._lost.done():
             self._lost.set_result(None)
+        if self._closed:
+            return
+        # Without this the port stayed dead for good after an unplug, every send dropped and
+        # the replugged adapter never read: one warning, then silence for the rest of the run.
+        _log.warning("%s: port lost (%s); reopening it (every %g s at most)",
+                     self.spec, exc or "closed", self._backoff_max)
+        self._reopen_task = asyncio.get_running_loop().create_task(
+            self._reopen(time.monotonic()), name=f"reopen {self.spec}")
+
+    async def _reopen(self, lost_at: float) -> None:
+        delay = self._backoff_initial
+        while True:
+            await asyncio.sleep(delay)
+            try:
+                await self.open()
+            except OSError as exc:  # still unplugged; logged once above, not per attempt
+                _log.debug("%s: reopen failed (%s), retry in %.1f s", self.spec, exc, delay)
+                delay = min(delay * 2.0, self._backoff_max)
+                continue
+            _log.info("%s: port reopened after %.1f s", self.spec, time.monotonic() - lost_at)
+            return
 
     async def send(self, data: bytes) -> None:
-        if self._transport is None or self._closed:
+        transport = self._transport
+        if transport is None or self._closed:
             self.tx_dropped += 1
             return
-        self._transport.write(data)
+        queued = transport.get_write_buffer_size()
+        if queued > self._backlog_limit:
+            self.tx_dropped += 1
+            if not self._congested:
+                self._congested = True
+                _log.warning("%s: over %d bytes waiting for the line (%g s at this baud "
+                             "rate): dropping what we send until it drains",
+                             self.spec, self._backlog_limit, SERIAL_BACKLOG_S)
+            return
+        if queued == 0:
+            self._congested = False
+        transport.write(data)
         self.tx_bytes += len(data)
 
     async def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        if self._transport is not None:
-            self._transport.close()
+        await cancel_and_wait([self._reopen_task])
+        transport = self._transport
+        if transport is not None:
+            if transport.get_write_buffer_size() > 0:
+                # A line that does not drain would never finish a graceful close (nor its
+                # tcdrain in the executor): discard what is queued, it is stale anyway.
+                with contextlib.suppress(Exception):
+                    transport.get_extra_info("serial").reset_output_buffer()
+                transport.abort()
+            else:
+                transport.close()
             if self._lost is not None:
                 # The serial transport closes from an executor; do not hang on a dead port.
                 with contextlib.suppress(TimeoutError):
