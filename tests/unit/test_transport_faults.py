@@ -19,6 +19,7 @@ import pytest
 from crosswind.mavlink.transport import (
     LinkOpenError,
     SerialTransport,
+    TcpClientTransport,
     open_transport,
     parse_connection,
 )
@@ -262,3 +263,65 @@ def test_a_session_on_an_unplugged_adapter_goes_lost_and_comes_back(tmp_path: Pa
             pty.close()
 
     run(scenario)
+
+
+# -- TCP ---------------------------------------------------------------------------------------
+
+
+def test_a_tcp_peer_that_stops_reading_never_blocks_a_send() -> None:
+    async def scenario() -> None:
+        with socket.socket() as server:
+            server.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+            server.bind(("127.0.0.1", 0))
+            server.listen(1)
+            client = TcpClientTransport(parse_connection(
+                f"tcp:127.0.0.1:{server.getsockname()[1]}"))
+            await client.open()
+            await asyncio.wait_for(client.connected.wait(), 2.0)
+            peer, _ = server.accept()  # accepted, never read: SITL stopped in a debugger
+            assert client._writer is not None
+            client._writer.transport.get_extra_info("socket").setsockopt(
+                socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+            try:
+                for _ in range(50):  # 500 kB
+                    await asyncio.wait_for(client.send(b"t" * 10_000), 0.5)
+                assert client.tx_dropped > 0
+                await asyncio.wait_for(client.close(), 1.0)  # nor the close, on its buffer
+            finally:
+                await client.close()
+                peer.close()
+
+    run(scenario)
+
+
+def test_a_tcp_outage_is_logged_once_not_once_per_retry(caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger=LOGGER)
+
+    async def scenario() -> None:
+        writers: list[asyncio.StreamWriter] = []
+
+        async def handle(_r: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+            writers.append(writer)
+
+        server = await asyncio.start_server(handle, "127.0.0.1", 0)
+        port = server.sockets[0].getsockname()[1]
+        client = TcpClientTransport(parse_connection(f"tcp:127.0.0.1:{port}"),
+                                    backoff_initial=0.01, backoff_max=0.04)
+        await client.open()
+        await until(lambda: len(writers) == 1)
+        server.close()
+        await server.wait_closed()
+        writers[0].close()  # the peer (mavlink-router, SITL) goes away: a clean close
+        await until(lambda: not client.connected.is_set())
+        await asyncio.sleep(0.3)  # several refused reconnects
+        server = await asyncio.start_server(handle, "127.0.0.1", port)
+        await until(lambda: client.connect_count == 2)
+        await client.close()
+        server.close()
+        await server.wait_closed()
+
+    run(scenario)
+    warned = warnings_of(caplog)
+    assert len(warned) == 1, warned
+    assert "closed by the peer" in warned[0]
+    assert any("connected after" in r.getMessage() for r in caplog.records)

@@ -225,6 +225,11 @@ class UdpTransport(_BaseTransport):
             self._transport.close()
 
 
+#: The most a TCP link queues in user space beyond the kernel's socket buffer; past it,
+#: sends are dropped (tx_dropped) rather than waited for.
+TCP_BACKLOG_BYTES = 16 * 1024
+
+
 class TcpClientTransport(_BaseTransport):
     """TCP client that reconnects with exponential backoff (initial .. maximum seconds)."""
 
@@ -253,6 +258,7 @@ class TcpClientTransport(_BaseTransport):
 
     async def _run(self) -> None:
         delay = self._backoff_initial
+        down_since: float | None = None  # set once an outage has been logged
         while not self._closed:
             try:
                 # A SYN into a black hole would otherwise wait for the OS timeout (minutes).
@@ -260,10 +266,19 @@ class TcpClientTransport(_BaseTransport):
                     asyncio.open_connection(self.spec.host, self.spec.port), self._connect_timeout
                 )
             except OSError as exc:  # TimeoutError is an OSError
-                _log.info("%s: connect failed (%s), retry in %.1f s", self.spec, exc, delay)
+                # One warning per outage, not one per retry (every 8 s for as long as it lasts).
+                if down_since is None:
+                    down_since = time.monotonic()
+                    _log.warning("%s: connect failed (%s); retrying every %g s at most",
+                                 self.spec, exc, self._backoff_max)
+                else:
+                    _log.debug("%s: connect failed (%s), retry in %.1f s", self.spec, exc, delay)
                 await asyncio.sleep(delay)
                 delay = min(delay * 2.0, self._backoff_max)
                 continue
+            if down_since is not None:
+                _log.info("%s: connected after %.1f s", self.spec, time.monotonic() - down_since)
+                down_since = None
             delay = self._backoff_initial
             self._writer = writer
             self.connect_count += 1
@@ -271,28 +286,34 @@ class TcpClientTransport(_BaseTransport):
             try:
                 while chunk := await reader.read(4096):
                     self._deliver(chunk)
+                why = "closed by the peer"  # SITL or mavlink-router stopped: EOF, was silent
             except OSError as exc:
-                _log.info("%s: connection lost (%s)", self.spec, exc)
+                why = f"connection lost ({exc})"
             finally:
                 self.connected.clear()
                 self._writer = None
-                writer.close()
+                # abort, not close: close() waits to flush what a peer that stopped reading
+                # never takes, and the task (and the daemon's shutdown) hung on wait_closed().
+                writer.transport.abort()
                 with contextlib.suppress(OSError):
                     await writer.wait_closed()
             if not self._closed:
+                down_since = time.monotonic()
+                _log.warning("%s: %s; reconnecting", self.spec, why)
                 await asyncio.sleep(delay)
 
     async def send(self, data: bytes) -> None:
         writer = self._writer
-        if writer is None or self._closed:
+        if writer is None or self._closed or writer.transport.is_closing():
             self.tx_dropped += 1
             return
-        try:
-            writer.write(data)
-            await writer.drain()
-        except OSError:
+        if writer.transport.get_write_buffer_size() > TCP_BACKLOG_BYTES:
+            # A peer that stopped reading (paused SITL, stuck router) used to block drain() for
+            # good: the session's tick, its heartbeat timeout and every sender with it.
+            # Drop instead, as while the link is down; the data would be stale anyway.
             self.tx_dropped += 1
             return
+        writer.write(data)
         self.tx_bytes += len(data)
 
     async def close(self) -> None:
