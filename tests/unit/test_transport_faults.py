@@ -325,3 +325,34 @@ def test_a_tcp_outage_is_logged_once_not_once_per_retry(caplog: pytest.LogCaptur
     assert len(warned) == 1, warned
     assert "closed by the peer" in warned[0]
     assert any("connected after" in r.getMessage() for r in caplog.records)
+
+
+# -- UDP ---------------------------------------------------------------------------------------
+
+
+def test_an_unreachable_udpout_peer_is_warned_once_per_outage(
+        caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger=LOGGER)
+
+    async def scenario() -> None:
+        port = free_port()
+        client = await open_transport(f"udpout:127.0.0.1:{port}")
+        for _ in range(5):  # ICMP port unreachable: ECONNREFUSED on the connected socket
+            await client.send(b"hb")
+            await asyncio.sleep(0.02)
+        assert len(warnings_of(caplog)) == 1
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+            peer.bind(("127.0.0.1", port))
+            await client.send(b"hb")
+            _, addr = peer.recvfrom(16)
+            peer.sendto(b"ap", addr)
+            await until(lambda: client.rx_bytes == 2)
+        for _ in range(3):  # a second outage is a second warning
+            await client.send(b"hb")
+            await asyncio.sleep(0.02)
+        await client.close()
+
+    run(scenario)
+    warned = warnings_of(caplog)
+    assert len(warned) == 2, warned
+    assert all("udpout:127.0.0.1:" in w and "refused" in w for w in warned)

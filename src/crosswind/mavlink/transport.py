@@ -168,7 +168,7 @@ class _Datagram(asyncio.DatagramProtocol):
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the peer is not up yet: expected, not fatal.
-        _log.debug("udp error: %s", exc)
+        self._owner._on_error(exc)
 
 
 class UdpTransport(_BaseTransport):
@@ -181,6 +181,7 @@ class UdpTransport(_BaseTransport):
         self.spec = spec
         self._transport: asyncio.DatagramTransport | None = None
         self.peer: tuple[str, int] | None = None
+        self._error_logged = False  # an outage already warned about, until a datagram arrives
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
@@ -202,7 +203,19 @@ class UdpTransport(_BaseTransport):
         host, port = self._transport.get_extra_info("sockname")[:2]
         return str(host), int(port)
 
+    def _on_error(self, exc: Exception) -> None:
+        # Was debug only: a udpout peer that is not listening (ECONNREFUSED on every heartbeat)
+        # left the journal silent. One warning per outage, the repeats at debug.
+        if self._error_logged:
+            _log.debug("%s: %s", self.spec, exc)
+            return
+        self._error_logged = True
+        _log.warning("%s: %s (is the peer up, at this address?); sending on", self.spec, exc)
+
     def _on_datagram(self, data: bytes, addr: tuple[str, int]) -> None:
+        if self._error_logged:
+            self._error_logged = False
+            _log.info("%s: the peer answers again", self.spec)
         if self.spec.kind == "udpin":
             self.peer = addr
         self._deliver(data)
