@@ -113,7 +113,7 @@ def test_tlog_records_the_packet_after_sending_it(
 
 def _update() -> tuple[Any, ControllerOutput]:
     state = SimpleNamespace(time_s=1.0, position_ned=(0.0, 0.0, -50.0), altitude_m=50.0,
-                            range_height_m=None, airspeed_mps=20.0, course_rad=0.0)
+                            range_height_m=None, airspeed_mps=20.0, course_rad=0.0, roll_rad=0.0)
     sp = Setpoints(0.0, 50.0, 20.0, LandingPhase.PATTERN, False, 0.5, 0.0, 0.0, 0.0, "A")
     return state, ControllerOutput(sp, ())
 
