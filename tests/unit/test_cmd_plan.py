@@ -137,8 +137,8 @@ def test_runway_frame_places_the_paper_pattern(tmp_path: pathlib.Path) -> None:
             "runway": {"threshold_north_m": 0.0, "threshold_east_m": 0.0, "heading_deg": 90.0,
                        "length_m": 300.0, "width_m": 50.0, "alt_amsl_m": 1200.0}}
     spec = load_landing_spec(_write(tmp_path, data))
-    # Heading east, pattern on the left (north) side: C is 200 m along and 250 m left.
-    assert spec.wp("C").position_ned[:2] == pytest.approx((250.0, 200.0))
+    # Heading east, pattern on the left (north) side: C is 150 m along and 250 m left.
+    assert spec.wp("C").position_ned[:2] == pytest.approx((250.0, 150.0))
     assert spec.runway_alt_amsl_m == 1200.0
 
 

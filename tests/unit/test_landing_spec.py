@@ -172,12 +172,21 @@ def test_runway_to_ned_rotates_offsets_by_the_heading() -> None:
     assert (n, e) == pytest.approx((10.0 - 30.0, 20.0 + 100.0))
 
 
-def test_spec_from_runway_reproduces_table6_at_its_runway(raw: dict[str, Any]) -> None:
+def test_runway_frame_on_the_shipped_runway_places_table6_as_the_shipped_file(
+        raw: dict[str, Any]) -> None:
+    # A `frame: runway` file naming paper_table6.yaml's own runway (threshold X 150 m, 300 m
+    # long) must fly the shipped pattern: G 30 m past the threshold, J 50 m before the end
+    # (the rollout after the real touchdown needs that room, docs/operations.md section 4).
     table = spec_from_mapping(raw)
-    placed = spec_from_runway((100.0, 0.0), 0.0, runway_alt_amsl_m=550.0)
+    rw = table.runway
+    placed = spec_from_runway(rw.threshold_ne, rw.heading_rad, length_m=rw.length_m,
+                              width_m=rw.width_m, runway_alt_amsl_m=550.0)
     for a, b in zip(table.waypoints, placed.waypoints, strict=True):
-        assert a.position_ned == pytest.approx(b.position_ned)
+        assert a.position_ned == pytest.approx(b.position_ned), a.name
         assert a.airspeed_mps == b.airspeed_mps
+    assert placed.runway.along_m(placed.wp("J").position_ned) == pytest.approx(250.0)
+    touchdown = table.flare_profile().touchdown_ned
+    assert placed.flare_profile().touchdown_ned == pytest.approx(touchdown)
 
 
 def test_pattern_from_a_rotated_runway_has_the_same_geometry() -> None:
@@ -189,10 +198,10 @@ def test_pattern_from_a_rotated_runway_has_the_same_geometry() -> None:
     assert rotated.radius_m == pytest.approx(base.radius_m)
     assert [s.length_m for s in rotated.segments] == pytest.approx(
         [s.length_m for s in base.segments])
-    # The runway-heading rotation moves B 200 m along 137 deg from the threshold.
+    # The runway-heading rotation moves B 150 m along 137 deg from the threshold.
     b = rotated.spec.wp("B").position_ned
-    assert b[:2] == pytest.approx((-500.0 + 200.0 * math.cos(math.radians(137.0)),
-                                   1200.0 + 200.0 * math.sin(math.radians(137.0))))
+    assert b[:2] == pytest.approx((-500.0 + 150.0 * math.cos(math.radians(137.0)),
+                                   1200.0 + 150.0 * math.sin(math.radians(137.0))))
 
 
 def test_left_hand_pattern_mirrors_the_turns() -> None:

@@ -304,17 +304,21 @@ class RunwayOffset:
 
 
 PAPER_OFFSETS: Mapping[str, RunwayOffset] = {
-    # Table 6 relative to its runway: threshold at X = 100 m, runway altitude 550 m, heading 0.
-    "A": RunwayOffset(-100.0, 0.0, 30.0, 13.0),
-    "B": RunwayOffset(200.0, 0.0, 50.0, 13.0),
-    "C": RunwayOffset(200.0, 250.0, 50.0, 13.0),
-    "D": RunwayOffset(-200.0, 250.0, 50.0, 13.0),
-    "E": RunwayOffset(-200.0, 0.0, 50.0, 12.0),
-    "F": RunwayOffset(-50.0, 0.0, 30.0, 12.0),
-    "G": RunwayOffset(80.0, 0.0, 15.0, 11.0),
-    "H": RunwayOffset(150.0, 0.0, 10.0, 9.5),
-    "I": RunwayOffset(200.0, 0.0, 3.0, 7.0),
-    "J": RunwayOffset(300.0, 0.0, 0.0, 0.5),
+    # Table 6 relative to its runway as config/landing/paper_table6.yaml places it: threshold
+    # at X = 150 m, runway altitude 550 m, heading 0. (These were once relative to X = 100 m,
+    # the file's old threshold; left there when the file moved it, a runway-frame pattern had
+    # G 80 m past the threshold and J at the very end of a 300 m runway, with no room for the
+    # rollout after the real touchdown.)
+    "A": RunwayOffset(-150.0, 0.0, 30.0, 13.0),
+    "B": RunwayOffset(150.0, 0.0, 50.0, 13.0),
+    "C": RunwayOffset(150.0, 250.0, 50.0, 13.0),
+    "D": RunwayOffset(-250.0, 250.0, 50.0, 13.0),
+    "E": RunwayOffset(-250.0, 0.0, 50.0, 12.0),
+    "F": RunwayOffset(-100.0, 0.0, 30.0, 12.0),
+    "G": RunwayOffset(30.0, 0.0, 15.0, 11.0),
+    "H": RunwayOffset(100.0, 0.0, 10.0, 9.5),
+    "I": RunwayOffset(150.0, 0.0, 3.0, 7.0),
+    "J": RunwayOffset(250.0, 0.0, 0.0, 0.5),
 }
 """The paper's pattern (Table 6) in runway-relative offsets, right of the runway."""
 
