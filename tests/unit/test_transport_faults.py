@@ -356,3 +356,28 @@ def test_an_unreachable_udpout_peer_is_warned_once_per_outage(
     warned = warnings_of(caplog)
     assert len(warned) == 2, warned
     assert all("udpout:127.0.0.1:" in w and "refused" in w for w in warned)
+
+
+# -- the tlog on a link that is down -----------------------------------------------------------
+
+
+def test_the_tlog_does_not_record_as_sent_what_a_down_link_dropped(tmp_path: Path) -> None:
+    from crosswind.service.tlog import TlogTransport, TlogWriter
+
+    async def scenario() -> None:
+        inner = await open_transport("udpin:127.0.0.1:0")  # no peer yet: sends are dropped
+        writer = TlogWriter(tmp_path / "x.tlog")
+        link = TlogTransport(inner, writer)
+        await link.send(b"\xfd hand-back")  # e.g. DO_SET_MODE while the link is dark
+        writer.flush()
+        assert (tmp_path / "x.tlog").stat().st_size == 0
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+            peer.sendto(b"hi", inner.local_address)
+            await until(lambda: inner.rx_bytes == 2)
+            await link.send(b"\xfd heartbeat")
+        writer.flush()
+        assert (tmp_path / "x.tlog").read_bytes()[8:] == b"\xfd heartbeat"
+        await link.close()
+        writer.close()
+
+    run(scenario)

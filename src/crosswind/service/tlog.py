@@ -89,8 +89,13 @@ class TlogTransport:
         self._inner.set_receiver(receiver)
 
     async def send(self, data: bytes) -> None:
+        dropped = getattr(self._inner, "tx_dropped", 0)
         await self._inner.send(data)
-        self._writer.write(data)
+        # A packet the transport dropped (serial unplugged, TCP reconnecting, udpin before any
+        # peer, a line that does not drain) never went out: recorded as sent, the tlog showed
+        # e.g. a hand-back the autopilot never got.
+        if getattr(self._inner, "tx_dropped", 0) == dropped:
+            self._writer.write(data)
 
     async def close(self) -> None:
         await self._inner.close()
