@@ -302,6 +302,7 @@ def test_a_tcp_outage_is_logged_once_not_once_per_retry(caplog: pytest.LogCaptur
 
         async def handle(_r: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
             writers.append(writer)
+            writer.write(b"\xfd")  # the autopilot's first bytes
 
         server = await asyncio.start_server(handle, "127.0.0.1", 0)
         port = server.sockets[0].getsockname()[1]
@@ -325,6 +326,32 @@ def test_a_tcp_outage_is_logged_once_not_once_per_retry(caplog: pytest.LogCaptur
     assert len(warned) == 1, warned
     assert "closed by the peer" in warned[0]
     assert any("connected after" in r.getMessage() for r in caplog.records)
+
+
+def test_a_tcp_peer_that_accepts_and_hangs_up_is_one_outage(
+        caplog: pytest.LogCaptureFixture) -> None:
+    """A port forwarder (docker-proxy, ssh -L) accepts while SITL behind it is down, then
+    closes at once: that is no link, so no log line per connection and a growing backoff."""
+    caplog.set_level(logging.DEBUG, logger=LOGGER)
+
+    async def scenario() -> None:
+        async def handle(_r: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+            writer.close()
+
+        server = await asyncio.start_server(handle, "127.0.0.1", 0)
+        client = TcpClientTransport(
+            parse_connection(f"tcp:127.0.0.1:{server.sockets[0].getsockname()[1]}"),
+            backoff_initial=0.01, backoff_max=0.08)
+        await client.open()
+        await asyncio.sleep(0.4)
+        await client.close()
+        server.close()
+        await server.wait_closed()
+        assert client.connect_count <= 10  # 0.01, 0.02, 0.04, 0.08, 0.08 ... s apart
+
+    run(scenario)
+    warned = warnings_of(caplog)
+    assert len(warned) == 1, warned
 
 
 # -- UDP ---------------------------------------------------------------------------------------

@@ -289,15 +289,16 @@ class TcpClientTransport(_BaseTransport):
                 await asyncio.sleep(delay)
                 delay = min(delay * 2.0, self._backoff_max)
                 continue
-            if down_since is not None:
-                _log.info("%s: connected after %.1f s", self.spec, time.monotonic() - down_since)
-                down_since = None
-            delay = self._backoff_initial
             self._writer = writer
             self.connect_count += 1
             self.connected.set()
+            rx_before = self.rx_bytes
             try:
                 while chunk := await reader.read(4096):
+                    if down_since is not None:  # the outage ends with the peer's first bytes
+                        _log.info("%s: connected after %.1f s", self.spec,
+                                  time.monotonic() - down_since)
+                        down_since = None
                     self._deliver(chunk)
                 why = "closed by the peer"  # SITL or mavlink-router stopped: EOF, was silent
             except OSError as exc:
@@ -310,10 +311,19 @@ class TcpClientTransport(_BaseTransport):
                 writer.transport.abort()
                 with contextlib.suppress(OSError):
                     await writer.wait_closed()
-            if not self._closed:
+            if self._closed:
+                break
+            if self.rx_bytes > rx_before:  # a real link ended: a new outage, backoff anew
+                delay = self._backoff_initial
+            # A forwarder (docker-proxy, ssh -L) accepts and hangs up while SITL behind it is
+            # down: that connection carried nothing, so it is a retry of the same outage.
+            if down_since is None:
                 down_since = time.monotonic()
                 _log.warning("%s: %s; reconnecting", self.spec, why)
-                await asyncio.sleep(delay)
+            else:
+                _log.debug("%s: %s, retry in %.1f s", self.spec, why, delay)
+            await asyncio.sleep(delay)
+            delay = min(delay * 2.0, self._backoff_max)
 
     async def send(self, data: bytes) -> None:
         writer = self._writer
