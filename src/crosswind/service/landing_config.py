@@ -73,6 +73,21 @@ def _geodetic(m: Mapping[str, Any], path: str, ll: tuple[str, str], ne: tuple[st
 _RUNWAY_LL_NE = (_THRESHOLD_LL, ("threshold_north_m", "threshold_east_m"))
 
 
+def _local_heading_deg(frame: LocalFrame, lat_deg: float, lon_deg: float,
+                       heading_deg: float) -> float:
+    """A runway given by its threshold's lat/lon has its true heading there; the local frame's
+    north is the origin's meridian. Meridians converge by about delta_lon sin(lat) (0.17 deg
+    at 8 km east of the origin at lat 67, 0.74 m off the centreline 250 m from the
+    threshold), so the heading is turned into the local course of the same ground line."""
+    at = LocalFrame(lat_deg, lon_deg, frame.alt_m)
+    h = math.radians(heading_deg)
+    lat1, lon1, _ = at.to_geodetic(1000.0 * math.cos(h), 1000.0 * math.sin(h), 0.0)
+    n0, e0, _ = frame.to_ned(lat_deg, lon_deg, frame.alt_m)
+    n1, e1, _ = frame.to_ned(lat1, lon1, frame.alt_m)
+    return heading_deg + math.degrees(math.remainder(math.atan2(e1 - e0, n1 - n0) - h,
+                                                     2.0 * math.pi))
+
+
 def _read(path: pathlib.Path) -> Mapping[str, Any]:
     try:
         data = safe_load_strict(path.read_text())
@@ -114,10 +129,12 @@ def _geodetic_to_local(data: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(data)
     rw = data.get("runway")
     if isinstance(rw, Mapping) and _geodetic(rw, "runway", *_RUNWAY_LL_NE):
-        n, e, _ = frame.to_ned(_num(rw, "runway.threshold_lat_deg"),
-                               _num(rw, "runway.threshold_lon_deg"), frame.alt_m)
+        lat, lon = _num(rw, "runway.threshold_lat_deg"), _num(rw, "runway.threshold_lon_deg")
+        n, e, _ = frame.to_ned(lat, lon, frame.alt_m)
         out["runway"] = {**{k: v for k, v in rw.items() if k not in _THRESHOLD_LL},
-                         "threshold_north_m": n, "threshold_east_m": e}
+                         "threshold_north_m": n, "threshold_east_m": e,
+                         "heading_deg": _local_heading_deg(frame, lat, lon,
+                                                           _num(rw, "runway.heading_deg"))}
     wsec = data.get("waypoints")
     if isinstance(wsec, Mapping):
         wps: dict[str, Any] = {}
@@ -141,10 +158,12 @@ def _from_runway(data: Mapping[str, Any]) -> LandingSpec:
     rw = data.get("runway")
     if not isinstance(rw, Mapping):
         raise GuidanceError(f"runway: must be a mapping, got {rw!r}")
+    heading_deg = _num(rw, "runway.heading_deg")
     if _geodetic(rw, "runway", *_RUNWAY_LL_NE):
-        n, e, _ = _origin(data).to_ned(_num(rw, "runway.threshold_lat_deg"),
-                                       _num(rw, "runway.threshold_lon_deg"),
-                                       _num(rw, "runway.alt_amsl_m"))
+        frame = _origin(data)
+        lat, lon = _num(rw, "runway.threshold_lat_deg"), _num(rw, "runway.threshold_lon_deg")
+        n, e, _ = frame.to_ned(lat, lon, _num(rw, "runway.alt_amsl_m"))
+        heading_deg = _local_heading_deg(frame, lat, lon, heading_deg)
     else:
         n, e = _num(rw, "runway.threshold_north_m"), _num(rw, "runway.threshold_east_m")
     side = data.get("side", "right")
@@ -152,7 +171,7 @@ def _from_runway(data: Mapping[str, Any]) -> LandingSpec:
         raise GuidanceError(f"side: must be 'right' or 'left', got {side!r}")
     window, flare, attempts = options_from_mapping(data)
     return spec_from_runway(
-        (n, e), math.radians(_num(rw, "runway.heading_deg")),
+        (n, e), math.radians(heading_deg),
         length_m=_num(rw, "runway.length_m"), width_m=_num(rw, "runway.width_m"),
         runway_alt_amsl_m=_num(rw, "runway.alt_amsl_m"), side=1 if side == "right" else -1,
         name=name_of(data, "runway-pattern"), window=window, flare=flare,
