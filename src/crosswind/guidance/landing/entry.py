@@ -85,7 +85,13 @@ def path_legs(path: DubinsPath, height_m: float, airspeed_mps: float, prefix: st
             prim = Line.through(p0, p1, v)
         else:
             prim = Orbit((seg.centre[0], seg.centre[1], -h), r, seg.direction, v)
+        # An arc longer than pi R starts past its exit plane: arm first. So does the first
+        # arc, which starts at the aircraft: a half circle (a U-turn onto a goal 2R abeam)
+        # starts ON its plane, where rounding decides "longer than pi R" and crossed() counts
+        # the boundary as crossed, so the entry ended before it was flown. Arming an arc
+        # under pi R at its start is harmless: it starts before its plane (as manager.py).
+        arm = seg.length_m > math.pi * r or (seg.centre is not None and not legs)
         legs.append(Leg(f"{prefix} {k + 1} {seg.kind}", prim,
                         HalfPlane(p1, course_vector(seg.end.course)),
-                        arm_first=seg.length_m > math.pi * r, air_mass=air_mass))
+                        arm_first=arm, air_mass=air_mass))
     return tuple(legs)
