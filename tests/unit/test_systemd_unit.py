@@ -52,3 +52,18 @@ def test_unit_keeps_watchdog_sandbox_and_unprivileged_user() -> None:
     assert svc["ProtectSystem"] == "strict"
     assert svc["StateDirectory"] == "crosswind"
     assert svc["NoNewPrivileges"] == "true"
+
+
+def test_unit_never_stops_restarting_and_reaches_the_usual_companion_uarts() -> None:
+    """A port that appears late fails each start (exit 1): the default start limit would
+    leave the board without guidance after five of them. configparser keeps only the last
+    DeviceAllow, so those are read line by line."""
+    text = UNIT.read_text()
+    cp = configparser.ConfigParser(strict=False, interpolation=None)
+    cp.optionxform = str  # type: ignore[assignment, method-assign]
+    cp.read_string(text)
+    assert cp["Unit"]["StartLimitIntervalSec"] == "0"
+    allowed = {line.split("=", 1)[1].split()[0] for line in text.splitlines()
+               if line.startswith("DeviceAllow=")}
+    assert {"char-ttyAMA", "char-ttyS", "char-ttyTHS", "char-ttyUSB",
+            "char-ttyACM"} <= allowed
