@@ -294,3 +294,34 @@ def test_the_balk_slope_with_a_crosswind_threshold_grows_only_in_light_known_win
 
 def test_the_slope_alone_is_no_balk() -> None:
     assert WindFeatures(balk_roll_per_m=math.radians(2.0)).balk_limit_rad(3.0) == 0.0
+
+
+def test_bearing_feasibility_acts_in_the_circuit_but_not_on_the_final_nor_on_a_balk(
+        spec: LandingSpec) -> None:
+    """A 14 m/s wind across the runway at 9.5-13 m/s of airspeed: in the circuit the course is
+    limited to the downwind cone; from E to touchdown, and on a balk's climb-out, the runway
+    track is the only one and the command is the plain follower's."""
+    strong = WindEstimate(0.0, 14.0, True, WindSource.AUTOPILOT)
+    features = WindFeatures(feasibility=True, balk_roll_rad=math.radians(4.0))
+
+    def pair() -> tuple[LandingController, LandingController]:
+        return tuple(LandingController(make_config(spec, AircraftLimits(), PatternMode.LL,
+                                                   features=features)) for _ in range(2))
+
+    def courses(phase: P, balk: bool = False) -> tuple[float, float]:
+        windy, calm = pair()
+        st = _to_flare(windy, phase)
+        assert _to_flare(calm, phase) == st
+        if balk:
+            st = replace(st, time_s=st.time_s + 0.05, roll_rad=math.radians(-6.0))
+            windy.update(st), calm.update(st)
+            assert windy.phase is calm.phase is P.GO_AROUND
+            st = replace(st, time_s=st.time_s + 0.05, roll_rad=0.0)
+        return windy.update(st, strong).setpoints.course_rad, calm.update(st).setpoints.course_rad
+
+    limited, plain = courses(P.PATTERN)
+    assert abs(math.remainder(limited - plain, 2 * math.pi)) > math.radians(20.0)
+    for phase in (P.APPROACH, P.SHORT_APPROACH, P.FLARING):
+        assert courses(phase)[0] == pytest.approx(courses(phase)[1])
+    windy, calm = courses(P.FLARING, balk=True)
+    assert windy == pytest.approx(calm)

@@ -128,9 +128,14 @@ def test_autopilot_wind_is_preferred_when_valid_else_ours_else_nothing() -> None
     ap = autopilot_wind((0.0, 5.0, 0.0), 13.0)
     assert ap == WindEstimate(0.0, 5.0, True, WindSource.AUTOPILOT)
     assert select_wind(ap, ours) is ap
-    bad_ap = autopilot_wind((0.0, 14.0, 0.0), 13.0)
-    assert bad_ap is not None and not bad_ap.valid
-    assert select_wind(bad_ap, ours) is ours
+    # The autopilot's wind at or above the airspeed is the strong wind the feasibility is for;
+    # twice the airspeed is a lost estimate, as is any wind on the ground (no airspeed).
+    strong = autopilot_wind((0.0, 14.0, 0.0), 13.0)
+    assert strong == WindEstimate(0.0, 14.0, True, WindSource.AUTOPILOT)
+    for bad_ap in (autopilot_wind((0.0, 26.0, 0.0), 13.0), autopilot_wind((0.0, 3.0, 0.0), 0.0),
+                   autopilot_wind((0.0, 3.0, 0.0), None)):
+        assert bad_ap is not None and not bad_ap.valid
+        assert select_wind(bad_ap, ours) is ours
     assert select_wind(None, WindEstimate(1.0, 1.0, False, WindSource.ESTIMATOR)) is NO_WIND
     assert autopilot_wind(None, 13.0) is None
     assert autopilot_wind((math.nan, 0.0, 0.0), 13.0) is None
@@ -152,3 +157,20 @@ def test_errors_name_the_field_and_the_rule() -> None:
         WindFilterConfig(time_constant_s=0.0)
     with pytest.raises(GuidanceError, match=r"min_samples must be >= 1"):
         WindFilterConfig(min_samples=0)
+
+
+def test_a_strong_autopilot_wind_reaches_the_bearing_feasibility_through_the_tracker() -> None:
+    """The daemon's path (WindTracker -> select_wind -> feasible_course): 14 m/s from the north
+    at 13 m/s of airspeed. Before, the tracker marked it invalid and the feature never acted;
+    our own estimator still refuses it (a failed airspeed sensor is the likelier cause)."""
+    from crosswind.guidance.feedforward import feasible_course
+
+    tr = WindTracker()
+    for k in range(100):
+        tr.update(flying(0.1 * k, math.pi, wind=(-14.0, 0.0)), (-14.0, 0.0, 0.0))
+    assert not tr.estimated.valid
+    w = tr.current()
+    assert w.valid and w.source is WindSource.AUTOPILOT
+    # Asked for north (upwind): the edge of the cone about south, shrunk by the 1.5 m/s buffer.
+    edge = math.pi - math.asin(11.5 / 14.0)
+    assert abs(feasible_course(0.0, 0.5, 13.0, w, 1.5)) == pytest.approx(edge)

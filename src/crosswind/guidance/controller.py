@@ -277,16 +277,22 @@ def _range(config: ControllerConfig, cs: ControllerState, aircraft: AircraftStat
 
 def _shaped(
     config: ControllerConfig, leg: Leg, aircraft: AircraftState, cmd: GuidanceCommand,
-    wind: WindEstimate | None, before_g: bool,
+    wind: WindEstimate | None, before_g: bool, to_final: bool,
 ) -> GuidanceCommand:
     """The follower's command with the switched-on course and height corrections
-    (feedforward.py)."""
+    (feedforward.py); ``to_final``: before the approach (entry, circuit, go-around)."""
     f = config.features
     course = cmd.course_rad
     if f.feedforward:
         course += curvature_lead(leg.primitive, aircraft, config.gains, wind, f.course_tau_s)
-    if f.feasibility:
-        course = feasible_course(course, aircraft.course_rad, aircraft.airspeed_mps, wind,
+    # Only on the way to the final (entry, circuit, go-around), not from E on nor on a balk's
+    # climb-out: there the runway track is the only one, and a wind the aircraft cannot crab
+    # against is the window's or the balk's to answer, not a turn off the centreline. Against
+    # the commanded airspeed, not the measured one: a gust that drops the airspeed below the
+    # wind for a moment must not flip the command to the cone's edge (the campaigns' finals
+    # at 7-8 m/s did exactly that once the autopilot's strong wind counted as valid).
+    if f.feasibility and to_final and leg.name != BALK_LEG:
+        course = feasible_course(course, aircraft.course_rad, cmd.airspeed_mps, wind,
                                  f.feasibility_buffer_mps)
     lead_m = 0.0
     # Only up to G: past it the glide to the flare is the paper's (a lower short approach
@@ -332,7 +338,8 @@ def _setpoints(
             cmd, memory = follow(leg.primitive, aircraft, config.gains,
                                  cs.helix_memory if current else None)
             cmd = _shaped(config, leg, aircraft, cmd, wind,
-                          cs.leg_index <= cs.route_start + config.pattern.gate_index)
+                          cs.leg_index <= cs.route_start + config.pattern.gate_index,
+                          cs.leg_index < cs.route_start + config.pattern.approach_index)
         memory = memory if current else cs.helix_memory
         # A balked landing keeps the wings level (the flare's bank limit) until it is back
         # above the flare height: a bank near the runway puts a tip on it.

@@ -20,12 +20,15 @@ class WindFeatures:
 
     wind_radius: size R_min of eq. (12) with the valid wind estimate at planning time instead
         of the configured max wind. feedforward: curvature feed-forward on orbits and helices
-        (feedforward.py) with the course-loop time constant course_tau_s. feasibility: once the wind
-        reaches the airspeed, limit the course command to the feasible downwind cone shrunk by
-        feasibility_buffer_mps (not in the flare). place_for_wind: circuit side from the wind
-        and a final long enough to settle (landing/placement.py). predict_window: from F on,
-        go around early when the forecast at G misses the window widened by predict_margin (a
-        fraction) for predict_persist_s (landing/predict.py). balk_roll_rad: balked landing,
+        (feedforward.py) with the course-loop time constant course_tau_s.
+        feasibility: once the wind reaches the airspeed, limit the course command to the
+        feasible downwind cone shrunk by feasibility_buffer_mps (entry, circuit and go-around
+        only: from E on the runway track is the only one; against the commanded airspeed; a
+        valid wind that strong comes from the autopilot's WIND message, wind.py).
+        place_for_wind: circuit side from the wind and a final long enough to settle
+        (landing/placement.py). predict_window: from F on, go around early when the forecast
+        at G misses the window widened by predict_margin (a fraction) for predict_persist_s
+        (landing/predict.py). balk_roll_rad: balked landing,
         go around (climbing straight ahead first) when the roll exceeds this in the flare, or
         below the flare start height between G and the flare; 0 is off. The tips clear the
         runway to ~5 deg, and the differential-thrust roll loop needs seconds to level the

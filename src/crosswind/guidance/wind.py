@@ -12,7 +12,13 @@ order, time constant ``time_constant_s``) and says when the result can be truste
   on a straight leg, once the measurements agree with the filtered value (RMS innovation below
   ``max_innovation_mps``: a steady wind and a consistent airspeed);
 - magnitude below the airspeed: a wind at or above it would make the aircraft fly backwards
-  along some course, which is far more likely a failed airspeed sensor than the truth.
+  along some course, which from this estimator (ground velocity minus airspeed along the
+  heading) is far more likely a failed airspeed sensor than the truth.
+
+The autopilot's wind is another matter: ArduPilot's EKF gates the airspeed it fuses on its
+innovations and estimates the wind as a state, so a wind at or above the airspeed from it is a
+strong wind, the very case the bearing feasibility (feedforward.py) exists for. It is trusted
+up to AUTOPILOT_WIND_MAX_RATIO times the airspeed; only beyond that is it taken as lost.
 
 The autopilot's own wind (ArduPilot's WIND message, from its EKF) is preferred when present
 (``select_wind``). The service hands both in; no I/O here. Guidance never steers on an
@@ -159,17 +165,26 @@ def wind_estimate(config: WindFilterConfig, fs: WindFilterState) -> WindEstimate
                         WindSource.ESTIMATOR)
 
 
+AUTOPILOT_WIND_MAX_RATIO = 2.0
+"""The autopilot's wind is invalid from this many times the airspeed on: the aircraft would be
+blown backwards at the airspeed or more, within 30 deg of downwind at best; an estimator
+saying so has lost the airspeed, not found the wind."""
+
+
 def autopilot_wind(
     wind_ned: tuple[float, float, float] | None, airspeed_mps: float | None
 ) -> WindEstimate | None:
     """The autopilot's wind (NED vector the air moves with) as an estimate; None when absent.
-    Invalid when it is not below the airspeed (the same sanity rule as the estimator)."""
+    Valid while flying (airspeed > 0) and below AUTOPILOT_WIND_MAX_RATIO x the airspeed: at
+    or above the airspeed it is the strong wind the bearing feasibility is for (before, the
+    estimator's below-the-airspeed rule here left that feature nothing to act on)."""
     if wind_ned is None:
         return None
     n, e = float(wind_ned[0]), float(wind_ned[1])
     if not (math.isfinite(n) and math.isfinite(e)):
         return None
-    ok = airspeed_mps is not None and math.hypot(n, e) < airspeed_mps
+    ok = (airspeed_mps is not None and airspeed_mps > 0.0
+          and math.hypot(n, e) < AUTOPILOT_WIND_MAX_RATIO * airspeed_mps)
     return WindEstimate(n, e, ok, WindSource.AUTOPILOT)
 
 

@@ -126,7 +126,9 @@ def _wind_specs(f: WindFeatures) -> list[ParamSpec]:
         _p("CW_ALT_LEAD", f.altitude_lead_s, 0, 10, "s", "height command this far ahead "
            "on the glide (the autopilot's height lag); 0 off"),
         _p("CW_FEAS_ENABLE", int(f.feasibility), 0, 1, "", "1: once the wind reaches the "
-           "airspeed, limit the course command to bearings the aircraft can make good"),
+           "airspeed, limit the course command to bearings the aircraft can make good (before "
+           "E: entry, circuit, go-around; such a wind is valid only from the autopilot's "
+           "WIND, CW_WIND_SRC 1)"),
         _p("CW_FEAS_BUF", f.feasibility_buffer_mps, 0, 5, "m/s",
            "bearing feasibility: airspeed margin the feasible cone is shrunk by"),
         _p("CW_WIND_PLACE", int(f.place_for_wind), 0, 1, "", "1: circuit on the side the "
