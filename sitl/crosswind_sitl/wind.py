@@ -12,7 +12,7 @@ sample sigma equals the table's whatever the pi convention. Rotational: p_g firs
 q_g = (s/V) / (1 + (4b/(pi V)) s) w_g, r_g = -(s/V) / (1 + (3b/(pi V)) s) v_g. These rates
 ADD to the body rates the aero sees (a gust gradient acts like a body rotation).
 Turbulence axes follow MIL-F-8785C low altitude: u along the mean wind, v to its right, w down;
-r_g uses v_g, exact when flying along the wind axis (an approximation across it).
+r_g uses v_g, right only flying downwind (as JSBSim; docs/plant.md, known gaps).
 Deterministic under the seed: one numpy Generator per axis, spawned from the seed.
 ``roll_gust_8785c`` (wind.yaml, off) draws p_g from MIL-F-8785C's own spectrum instead (smaller
 sigma_p near the runway, longer correlation 4b / (pi V)): a sensitivity study of the roll gust.
