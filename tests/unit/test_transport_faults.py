@@ -9,7 +9,6 @@ import logging
 import os
 import socket
 import threading
-import time
 import tty
 from collections.abc import Awaitable, Callable
 from pathlib import Path
@@ -141,15 +140,22 @@ def test_a_write_to_a_full_serial_port_does_not_stall_the_event_loop(tmp_path: P
             while True:
                 os.write(fd, b"\0" * 512)
         # the autopilot side reads again after 0.8 s; a send must not wait for that
-        unblock = threading.Timer(0.8, lambda: os.read(pty.master, 1 << 16))
+        drained = threading.Event()
+
+        def drain() -> None:
+            drained.set()  # before the read: a write that waited for it sees the flag set
+            os.read(pty.master, 1 << 16)
+
+        unblock = threading.Timer(0.8, drain)
         unblock.start()
         try:
-            started = time.monotonic()
             await port.send(b"x" * 64)
-            took = time.monotonic() - started
+            # An order, not a duration (a loaded machine must not fail it): the send is back
+            # before the line drains; pyserial spun on EAGAIN inside write() until it did.
+            returned_first = not drained.is_set()
         finally:
             unblock.join()
-        assert took < 0.3  # pyserial spun on EAGAIN inside write(), the loop stood still
+        assert returned_first
         got = bytearray()
         loop = asyncio.get_running_loop()
         loop.add_reader(pty.master, lambda: got.extend(os.read(pty.master, 1 << 16)))
@@ -176,9 +182,8 @@ def test_a_serial_port_nobody_drains_queues_at_most_about_a_second_of_line_time(
             queued = port._transport.get_write_buffer_size()
             assert queued <= 57600 // 10 + 500  # stale setpoints are worse than none
             assert port.tx_dropped > 0
-            started = time.monotonic()
-            await port.close()  # what is queued is dropped, not waited for
-            assert time.monotonic() - started < 0.5
+            # what is queued is dropped, not waited for (it waited its 2 s timeout before)
+            await asyncio.wait_for(port.close(), 1.5)
         finally:
             await port.close()
             pty.close()
