@@ -86,14 +86,14 @@ def parameters_markdown(config: str | pathlib.Path) -> str:
     cfg_name = pathlib.Path(config).name
     intro = [
         "crosswind serves these as MAVLink parameters of its own component (191 by default, "
-        "`mavlink.component_id`), all of type REAL32. Set the modes, counts and switches to "
-        "whole numbers: the range check accepts any value inside the range.",
+        "`mavlink.component_id`), all of type REAL32. The modes, counts and switches take "
+        "whole numbers only: a set of 2.5 is refused as one outside the range is.",
         f"Defaults come from the configuration files (here `{cfg_name}` and the landing and "
         "aircraft files it names). Values in the store `state_dir/params.json` win over the "
-        "files, across restarts. `crosswind params import` stores only the values it imports; "
-        "the daemon stores every current value whenever a ground station sets one, so from "
-        "then on all parameters keep their stored values even if the files change (delete "
-        "params.json, daemon stopped, to return to the files). Your own defaults: "
+        "files, across restarts. Only the values that were set (by a ground station, "
+        "`crosswind params import` or an earlier run) are stored; the others keep following "
+        "the files. A ground station that uploads a whole parameter file pins every value in "
+        "it (delete params.json, daemon stopped, to return to the files). Your own defaults: "
         "`crosswind params doc --config /etc/crosswind/crosswind.yaml`.",
         "A set outside the range is refused: the old value stays, and the ground station gets "
         "the old value back in PARAM_VALUE plus a STATUSTEXT naming the parameter and the "
