@@ -19,6 +19,7 @@ from crosswind.atomicfile import output_dir_problem
 from crosswind.guidance.geometry import GuidanceError
 from crosswind.mavlink.transport import ConnectionStringError, parse_connection
 from crosswind.service import param_schema as ps
+from crosswind.service.airdata import high_site_warning
 from crosswind.service.config import ConfigError, DaemonConfig, load_config
 from crosswind.service.landing_mission import landing_for
 from crosswind.service.landing_source import LandingFileError, LoadedLanding
@@ -102,6 +103,9 @@ def run_check(args: argparse.Namespace) -> int:
     cfg, landing = loaded
     print(f"{cfg.source}: OK: {landing.spec.name}, connection {cfg.mavlink.connection}, "
           f"component {cfg.mavlink.component_id}, state in {cfg.state_dir}")
+    warning = high_site_warning(landing.spec.runway_alt_amsl_m)
+    if warning is not None:  # not an error: the file is valid, the site needs a setting
+        print(f"{cfg.source}: warning: {warning.removeprefix('crosswind: ')}", file=sys.stderr)
     return 0
 
 

@@ -32,6 +32,7 @@ from crosswind.mavlink.params import (
 from crosswind.mavlink.session import LinkState, MavlinkSession
 from crosswind.mavlink.transport import LinkOpenError, Transport
 from crosswind.service import param_schema as ps
+from crosswind.service.airdata import high_site_warning
 from crosswind.service.config import (
     ConfigError,
     DaemonConfig,
@@ -197,6 +198,9 @@ class Daemon:
         self.engagement = dataclasses.replace(self.engagement, enabled=enabled)
         if not enabled:
             log.warning("%s", self._startup_warnings[-1])
+        if (high := high_site_warning(self.landing.spec.runway_alt_amsl_m)) is not None:
+            log.warning("%s", high)  # and to the ground station on connecting, as the others
+            self._startup_warnings.append(high)
         await session.start()
 
     async def _shutdown(self, why: str) -> None:
