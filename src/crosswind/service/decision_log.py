@@ -2,10 +2,12 @@
 
 A flight-test engineer's record of what the guidance saw and asked for (docs/operations.md
 section 8): the state it was given, the setpoints, the errors, how many commands went out and
-the events. The update that ends an engagement (stopped, hand-back) is the last line; it sends
-nothing. Line-buffered, so a reader (the demo, ``jq``, ``tail -f``) sees whole records as they
-are written and a crash loses at most the line being written. Best effort: an OSError (a full
-disk) disables the log with one error and never reaches the guidance update that wrote.
+the events. The update that ends a landing (stopped, or its own hand-back) is the last line:
+stopped sends nothing, a hand-back its climb-out first; an engagement ended from outside (a
+mode change, telemetry loss, shutdown) has no closing record. Line-buffered, so a reader (the
+demo, ``jq``, ``tail -f``) sees whole records as they are written and a crash loses at most
+the line being written. Best effort: an OSError (a full disk) disables the log with one error
+and never reaches the guidance update that wrote.
 """
 
 from __future__ import annotations
