@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from crosswind.service.freshness import UPLINK, Freshness
 
 
@@ -50,3 +52,31 @@ def test_a_new_engagement_restarts_every_clock() -> None:
     f.engaged(10.0)
     assert f.stale(11.0, 2.0, ("airspeed",)) is None
     assert f.engaged_for(11.0) == 1.0
+
+
+def _look(f: Freshness, t: float, positions: int, sent: int, acked: int) -> str | None:
+    counts = {"position": positions, "attitude": positions, "airspeed": positions}
+    return f.check(t, 2.0, counts, (sent, acked), commanding=True, home_missing=False)
+
+
+def test_answers_that_stop_with_the_positions_are_a_dead_downlink_not_an_uplink_stall() -> None:
+    """The last ACK came 0.3 s before the last position, then both stopped (the downlink
+    died): the uplink is not named; the telemetry timeout, and then the inputs, speak."""
+    f = Freshness()
+    f.engaged(0.0)
+    for k in range(1, 51):  # 20 Hz fixes to 5.0 s, answers to 4.7 s, one send after it
+        t = 0.1 * k
+        assert _look(f, t, positions=k, sent=k, acked=min(k, 47)) is None
+    assert _look(f, 6.8, positions=50, sent=50, acked=47) is None  # 2.1 s after the last ACK
+    assert _look(f, 7.2, positions=50, sent=50, acked=47) == "position"
+
+
+def test_answers_that_stop_while_positions_come_are_an_uplink_stall() -> None:
+    f = Freshness()
+    f.engaged(0.0)
+    stale = None
+    k = 0
+    while stale is None and k < 100:
+        k += 1
+        stale = _look(f, 0.1 * k, positions=k, sent=k, acked=min(k, 10))  # no ACK after 1 s
+    assert stale == UPLINK and 0.1 * k == pytest.approx(3.1)

@@ -63,6 +63,18 @@ class Freshness:
                 return name
         return None
 
+    def _positions_outlived_answers(self, timeout_s: float) -> bool:
+        """Whether positions kept coming for half the timeout after the uplink last moved.
+
+        The ACKs come down the same link as the positions: when both stop together the
+        downlink failed, and the daemon's telemetry timeout says so ("telemetry lost"). Which
+        of two watchdogs of one timeout saw it first was a race, and the operator was told
+        "no uplink" for a dead downlink; the uplink is named only while the downlink lives."""
+        engaged = self._engaged_at
+        position = max(self._moved_at.get("position", -math.inf), engaged)
+        uplink = max(self._moved_at.get(UPLINK, -math.inf), engaged)
+        return position - uplink > 0.5 * timeout_s
+
     def check(self, now_s: float, timeout_s: float, accepted: Mapping[str, float],
               uplink: tuple[int, int] | None, *, commanding: bool, home_missing: bool
               ) -> str | None:
@@ -75,7 +87,9 @@ class Freshness:
             self.observe_uplink(*uplink, now_s)
         if not commanding:
             return None
-        stale = self.stale(now_s, timeout_s, (*WATCHED, UPLINK))
+        stale = self.stale(now_s, timeout_s, WATCHED)
+        if stale is None and self._positions_outlived_answers(timeout_s):
+            stale = self.stale(now_s, timeout_s, (UPLINK,))
         if stale is None and home_missing and self.engaged_for(now_s) > timeout_s:
             stale = "HOME_POSITION"
         return stale
