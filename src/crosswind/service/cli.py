@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pathlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 # name -> (module, one-line help). Keep sorted by name.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -23,6 +24,22 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("crosswind.service.cmd_run", "run the guidance daemon"),
     "sim": ("crosswind.sim.cmd_sim", "one closed-loop flight in-process from a scenario file"),
 }
+
+
+def write_plot(prog: str, draw: Callable[[], pathlib.Path], target: pathlib.Path,
+               announce: bool) -> int:
+    """A command's --plot: run ``draw`` (which writes atomically and returns the path written);
+    0, with "plot written to PATH" when ``announce``, or 1 with the OS error on stderr (an
+    existing file is kept)."""
+    try:
+        written = draw()
+    except OSError as exc:
+        print(f"{prog}: cannot write {exc.filename or target}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
+    if announce:
+        print(f"plot written to {written}")  # OUT.png for an OUT without a suffix
+    return 0
 
 
 def _top_parser() -> argparse.ArgumentParser:

@@ -18,6 +18,7 @@ import pathlib
 import sys
 
 from crosswind.atomicfile import atomic_savefig, figure_target_problem
+from crosswind.service.cli import write_plot
 from crosswind.service.decision_log import GLOB
 from crosswind.service.flight_log import (
     Engagement,
@@ -131,12 +132,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n\n".join(format_summary(n, e) for n, e in chosen))
     if args.plot is not None and chosen:
-        try:
-            written = plot_engagements(chosen, args.plot)
-        except OSError as exc:
-            print(f"crosswind log: cannot write {exc.filename or args.plot}: "
-                  f"{exc.strerror or exc}", file=sys.stderr)
-            return 1
-        if not args.json:
-            print(f"plot written to {written}")
+        return write_plot("crosswind log", lambda: plot_engagements(chosen, args.plot),
+                          args.plot, not args.json)
     return 0

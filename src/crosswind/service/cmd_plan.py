@@ -26,6 +26,7 @@ from crosswind.guidance.landing.pattern import (
 )
 from crosswind.guidance.landing.sample import sample_pattern
 from crosswind.guidance.landing.spec import AircraftLimits
+from crosswind.service.cli import write_plot
 from crosswind.service.landing_config import (
     LandingConfigError,
     load_aircraft_limits,
@@ -168,12 +169,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(pattern.summary())
     if args.plot is not None:
-        try:
-            written = plot_pattern(pattern, args.plot)
-        except OSError as exc:
-            print(f"crosswind plan: cannot write {exc.filename or args.plot}: "
-                  f"{exc.strerror or exc}", file=sys.stderr)
-            return 1
-        if not args.json:
-            print(f"plot written to {written}")  # OUT.png for an OUT without a suffix
+        return write_plot("crosswind plan", lambda: plot_pattern(pattern, args.plot), args.plot,
+                          not args.json)
     return 0
