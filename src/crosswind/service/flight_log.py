@@ -81,7 +81,7 @@ class Engagement:
 
     @property
     def attempts(self) -> int:
-        return 1 + sum(1 for a, b in _pairs(self.records)
+        return 1 + sum(1 for a, b in itertools.pairwise(self.records)
                        if b["phase"] == "go_around" and a["phase"] != "go_around")
 
     @property
@@ -113,7 +113,7 @@ class Engagement:
     def phase_times(self) -> dict[str, float]:
         """Seconds in each phase, in the order first entered."""
         out: dict[str, float] = {}
-        for a, b in _pairs(self.records):
+        for a, b in itertools.pairwise(self.records):
             out[a["phase"]] = out.get(a["phase"], 0.0) + float(b["t"]) - float(a["t"])
         out.setdefault(self.records[-1]["phase"], 0.0)
         return out
@@ -124,10 +124,6 @@ class Engagement:
         values = [abs(float(r[key])) for r in self.records
                   if r["phase"] in wanted and r.get(key) is not None]
         return max(values) if values else None
-
-
-def _pairs(records: Sequence[dict[str, Any]]) -> Iterable[tuple[dict[str, Any], dict[str, Any]]]:
-    return itertools.pairwise(records)
 
 
 def _starts_engagement(prev: dict[str, Any] | None, rec: dict[str, Any]) -> bool:
